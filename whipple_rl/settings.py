@@ -1,0 +1,108 @@
+"""The paper's investigated settings for the RL framework (Table 6), as data.
+
+Each setting differs from the proposed one (``prop``) in a single parameter:
+
+======== ====== ============ ============ ========== ===== =========
+settings q / q'  preview ds   t0           rho_y      chi1  algorithm
+======== ====== ============ ============ ========== ===== =========
+prop     q'     v * 0.4 s    d(P, P_P0)   linear     1     SAC
+alt1     q      v * 0.4 s    d(P, P_P0)   linear     1     SAC
+alt2     q'     2 m          d(P, P_P0)   linear     1     SAC
+alt3     q'     v * 0.4 s    d(Q, P_Q0)   linear     1     SAC
+alt4     q'     v * 0.4 s    d(P, P_P0)   gaussian   1     SAC
+alt5     q'     v * 0.4 s    d(P, P_P0)   linear     0.5   SAC
+======== ====== ============ ============ ========== ===== =========
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Union
+
+#: Preview time constant of the velocity-scaled preview distance, ds = v * PREVIEW_TIME (s).
+PREVIEW_TIME = 0.4
+#: Number of preview points n_prev (t_P has n_prev + 1 entries).
+N_PREVIEW = 4
+
+Spacing = Union[str, float]
+
+
+@dataclass(frozen=True)
+class Settings:
+    """One row of the paper's Table 6.
+
+    name: settings name ("prop", "alt1" .. "alt5").
+    yaw_unit_vector: True for q' (yaw as [cos, sin], eq. 2), False for q (yaw angle in rad).
+    preview_spacing: "velocity" (ds = v * 0.4 s) or a constant preview distance in m.
+    distance: "rear" (t0 = d(P, P_P0)) or "front" (t0 = d(Q, P_Q0)).
+    reward_shape: "linear" (eq. 5) or "gaussian" (eq. 6).
+    chi1: weight of the path part rho_y; chi2 = 1 - chi1 weights the roll part (eq. 4).
+    algorithm: RL algorithm name.
+    """
+
+    name: str
+    yaw_unit_vector: bool = True
+    preview_spacing: Spacing = "velocity"
+    distance: str = "rear"
+    reward_shape: str = "linear"
+    chi1: float = 1.0
+    algorithm: str = "SAC"
+
+    def __post_init__(self) -> None:
+        if not (self.preview_spacing == "velocity" or (
+                isinstance(self.preview_spacing, (int, float)) and not isinstance(self.preview_spacing, bool)
+                and self.preview_spacing > 0)):
+            raise ValueError(f"preview_spacing must be 'velocity' or a positive distance in m, "
+                             f"got {self.preview_spacing!r}")
+        if self.distance not in ("rear", "front"):
+            raise ValueError(f"distance must be 'rear' or 'front', got {self.distance!r}")
+        if self.reward_shape not in ("linear", "gaussian"):
+            raise ValueError(f"reward_shape must be 'linear' or 'gaussian', got {self.reward_shape!r}")
+        if not 0.0 <= float(self.chi1) <= 1.0:
+            raise ValueError(f"chi1 must be in [0, 1], got {self.chi1!r}")
+
+    @property
+    def chi2(self) -> float:
+        """Weight of the roll part rho_roll (chi1 + chi2 = 1)."""
+        return 1.0 - float(self.chi1)
+
+    @property
+    def n_obs(self) -> int:
+        """Length of the observation vector: 11 + 5 with q', 10 + 5 with q."""
+        return len(feature_names(self))
+
+
+SETTINGS: dict[str, Settings] = {
+    "prop": Settings("prop"),
+    "alt1": Settings("alt1", yaw_unit_vector=False),
+    "alt2": Settings("alt2", preview_spacing=2.0),
+    "alt3": Settings("alt3", distance="front"),
+    "alt4": Settings("alt4", reward_shape="gaussian"),
+    "alt5": Settings("alt5", chi1=0.5),
+}
+
+
+def get_settings(name: "str | Settings") -> Settings:
+    """The settings called ``name`` (a Settings instance is returned unchanged)."""
+    if isinstance(name, Settings):
+        return name
+    try:
+        return SETTINGS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown settings {name!r}; valid settings: {', '.join(SETTINGS)}") from None
+
+
+Q_NAMES = ("x_P", "y_P", "yaw", "roll", "steer", "theta_R", "theta_F", "roll_rate", "steer_rate",
+           "theta_F_rate")
+Q_PRIME_NAMES = ("x_P", "y_P", "yaw_x", "yaw_y", "roll", "steer", "theta_R", "theta_F", "roll_rate",
+                 "steer_rate", "theta_F_rate")
+
+
+def preview_names(n: int = N_PREVIEW) -> list[str]:
+    """Names of the preview entries t_P0 .. t_Pn."""
+    return [f"t_P{i}" for i in range(n + 1)]
+
+
+def feature_names(settings: "str | Settings") -> list[str]:
+    """Names of the observation entries in the paper's order: q (or q'), then t_P."""
+    s = get_settings(settings)
+    return list(Q_PRIME_NAMES if s.yaw_unit_vector else Q_NAMES) + preview_names()
