@@ -1,0 +1,76 @@
+"""The LQR baseline with the real Exudyn bicycle: cached models, stability, roll-rate rejection."""
+import numpy as np
+import pytest
+
+from whipple_rl.control import LinearModels, LQRController, benchmark_model
+from whipple_rl.control.linearize import DEFAULT_SPEEDS, Q_LATERAL, linearize_simulation
+from whipple_rl.control.models import BENCHMARK_TO_SIM_SIGNS
+
+bicycle = pytest.importorskip("whipple_rl.bicycle")
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return bicycle.BicycleSimulation()
+
+
+@pytest.fixture(scope="module")
+def cached():
+    return LinearModels.load()
+
+
+def test_cache_covers_the_evaluation_range(cached):
+    assert cached.speeds[0] <= 2.0 and cached.speeds[-1] >= 7.0
+    assert np.allclose(cached.speeds, DEFAULT_SPEEDS)
+    assert cached.dt == pytest.approx(0.05)
+
+
+def test_cache_regenerates(sim, cached):
+    # regenerate one speed now and compare with the shipped data
+    fresh = linearize_simulation([4.5], sim=sim)
+    A, B = cached.at(4.5)
+    np.testing.assert_allclose(fresh.A[0], A, atol=1e-6)
+    np.testing.assert_allclose(fresh.B[0], B, atol=1e-6)
+
+
+def test_cache_agrees_with_the_published_benchmark(cached):
+    # independent cross-check: benchmark equations + the same PD drive, zero-order hold
+    ref = benchmark_model(cached.speeds, dt=cached.dt, signs=BENCHMARK_TO_SIM_SIGNS)
+    np.testing.assert_allclose(cached.A, ref.A, rtol=1e-2, atol=3e-3)
+    # the input column differs by the integrator's treatment of the set-angle jump (< 15 %)
+    np.testing.assert_allclose(cached.B, ref.B, rtol=0.15, atol=1e-3)
+
+
+def test_gain_schedule_is_stable_at_every_scheduled_speed(cached):
+    c = LQRController("prop")
+    assert np.array_equal(c.speeds, cached.speeds)
+    for v, A, B, K in zip(cached.speeds, cached.A, cached.B, c.schedule.K):
+        rho = np.abs(np.linalg.eigvals(A - np.outer(B, K))).max()
+        assert rho < 1.0, f"unstable closed loop at {v} m/s (spectral radius {rho})"
+    assert c.schedule.spectral_radii.max() < 1.0
+
+
+@pytest.mark.parametrize("speed", [2.0, 4.5, 7.0])
+def test_rejects_initial_roll_rate_on_straight_path(sim, speed):
+    c = LQRController("alt1")  # observation with the yaw angle; straight path along x
+    names = c.feature_names
+    sim.reset(bicycle.minimal_state(speed=speed, roll_rate=0.05))
+    ds = speed * 0.4
+    roll, y = [], []
+    for _ in range(200):  # 10 s
+        q = sim.q
+        # straight path along the global x-axis: t_Pi = lateral coordinate of (x_P + i ds, 0)
+        px = q[0] + ds * np.arange(5)
+        t = -np.sin(q[2]) * (px - q[0]) + np.cos(q[2]) * (0.0 - q[1])
+        obs = np.concatenate([q, t])
+        assert len(obs) == len(names)
+        res = sim.step(float(c(obs)))
+        assert res.ok, res.message
+        roll.append(res.q[3])
+        y.append(res.q[1])
+    roll, y = np.abs(roll), np.abs(y)
+    assert roll.max() < 0.05, roll.max()
+    assert y.max() < 0.2, y.max()
+    # settled after 10 s: back on the path, upright, quiet
+    assert y[-20:].max() < 5e-3 and roll[-20:].max() < 2e-3
+    assert np.abs(sim.q[list(Q_LATERAL)]).max() < 0.01
