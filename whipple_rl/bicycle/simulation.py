@@ -126,8 +126,7 @@ class BicycleSimulation:
             n = mbs.AddNode(ii.NodeRigidBodyEP(referenceCoordinates=coords))
             I = p.inertia_sim(b)
             inertia6 = [I[0, 0], I[1, 1], I[2, 2], I[1, 2], I[0, 2], I[0, 1]]
-            o = mbs.AddObject(ii.ObjectRigidBody(physicsMass=p.mass(b), physicsInertia=inertia6,
-                                                 nodeNumber=n))
+            o = mbs.AddObject(ii.ObjectRigidBody(mass=p.mass(b), inertia=inertia6, nodeNumber=n))
             self.nodes[b], self.bodies[b] = n, o
         self._gravity_loads = []
         for b in BODIES:
@@ -135,37 +134,38 @@ class BicycleSimulation:
             self._gravity_loads.append(
                 mbs.AddLoad(ii.LoadMassProportional(markerNumber=m, loadVector=[0.0, 0.0, -cfg.gravity])))
 
-        def marker(body, point_global):
-            local = np.asarray(point_global) - ref_pos[body]
-            local = ref_rot[body].T @ local
-            return mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=self.bodies[body], localPosition=list(local)))
+        def marker(body, point_global, rotation=None):
+            """Rigid marker on ``body`` at a reference point (G); ``rotation``: joint frame in body frame."""
+            local = ref_rot[body].T @ (np.asarray(point_global) - ref_pos[body])
+            if rotation is None:
+                return mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=self.bodies[body], localPosition=list(local)))
+            ht = exu.HT(rotation=np.asarray(rotation), translation=list(local))
+            return mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=self.bodies[body], localHT=ht))
 
-        # joint frames: columns = joint axes in the marker frame, z = rotation axis
+        # joint frames (columns = joint axes in the body frame, z = rotation axis)
         axle_in_B = kin.rot_x(-math.pi / 2)                   # z -> +y of B (and of H)
-        axle_in_wheel = rz.T @ axle_in_B                      # same frame seen from a wheel
-        lam = p.steer_axis_tilt
-        steer_frame = kin.rot_y(-lam)                         # z -> steering axis
-        mB1, mR = marker("B", g.P1), marker("R", g.P1)
-        mB2, mH2 = marker("B", g.P2), marker("H", g.P2)
-        mH3, mF = marker("H", g.P3), marker("F", g.P3)
-        self.joint_rear = mbs.AddObject(ii.ObjectJointRevoluteZ(
-            markerNumbers=[mB1, mR], rotationMarker0=axle_in_B, rotationMarker1=axle_in_wheel))
-        self.joint_steer = mbs.AddObject(ii.ObjectJointRevoluteZ(
-            markerNumbers=[mB2, mH2], rotationMarker0=steer_frame, rotationMarker1=steer_frame))
-        self.joint_front = mbs.AddObject(ii.ObjectJointRevoluteZ(
-            markerNumbers=[mH3, mF], rotationMarker0=axle_in_B, rotationMarker1=axle_in_wheel))
+        axle_in_wheel = rz.T @ axle_in_B                      # the same frame seen from a wheel
+        steer_frame = kin.rot_y(-p.steer_axis_tilt)          # z -> steering axis
+        self.joint_rear = mbs.AddObject(ii.ObjectJointRevoluteZ(markerNumbers=[
+            marker("B", g.P1, axle_in_B), marker("R", g.P1, axle_in_wheel)]))
+        mB2, mH2 = marker("B", g.P2, steer_frame), marker("H", g.P2, steer_frame)
+        self.joint_steer = mbs.AddObject(ii.ObjectJointRevoluteZ(markerNumbers=[mB2, mH2]))
+        self.joint_front = mbs.AddObject(ii.ObjectJointRevoluteZ(markerNumbers=[
+            marker("H", g.P3, axle_in_B), marker("F", g.P3, axle_in_wheel)]))
         drive = cfg.drive
         P_gain = drive.P if drive.enabled else 0.0
         D_gain = drive.D if drive.enabled else 0.0
         self.drive_object = mbs.AddObject(ii.ObjectConnectorTorsionalSpringDamper(
-            markerNumbers=[mB2, mH2], rotationMarker0=steer_frame, rotationMarker1=steer_frame,
-            stiffness=P_gain, damping=D_gain, offset=0.0))
+            markerNumbers=[mB2, mH2], stiffness=P_gain, damping=D_gain, offset=0.0))
         ground = mbs.AddObject(ii.ObjectGround(referencePosition=[0.0, 0.0, 0.0]))
         mG = mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=ground, localPosition=[0.0, 0.0, 0.0]))
+        # wheel markers at the disc centres, body-aligned: disc axis = body x = axle
         self.contact_rear = mbs.AddObject(ii.ObjectJointRollingDisc(
-            markerNumbers=[mG, mR], discRadius=p.r_R, discAxis=[1.0, 0.0, 0.0], planeNormal=[0.0, 0.0, 1.0]))
+            markerNumbers=[mG, marker("R", g.P1)], discRadius=p.r_R, discAxis=[1.0, 0.0, 0.0],
+            planeNormal=[0.0, 0.0, 1.0]))
         self.contact_front = mbs.AddObject(ii.ObjectJointRollingDisc(
-            markerNumbers=[mG, mF], discRadius=p.r_F, discAxis=[1.0, 0.0, 0.0], planeNormal=[0.0, 0.0, 1.0]))
+            markerNumbers=[mG, marker("F", g.P3)], discRadius=p.r_F, discAxis=[1.0, 0.0, 0.0],
+            planeNormal=[0.0, 0.0, 1.0]))
 
         OVT = exu.OutputVariableType
 
@@ -207,13 +207,13 @@ class BicycleSimulation:
         ti.newton.relativeTolerance = cfg.newton_relative_tolerance
         ti.newton.absoluteTolerance = cfg.newton_absolute_tolerance
         ti.newton.maxIterations = cfg.newton_max_iterations
-        s.solutionSettings.writeSolutionToFile = False
-        s.solutionSettings.writeInitialValues = False
-        s.solutionSettings.sensorsWritePeriod = 1e10
-        s.solutionSettings.solutionWritePeriod = 1e10
-        s.displayComputationTime = False
-        s.displayStatistics = False
-        s.displayGlobalTimers = False
+        s.solution.file.write = False
+        s.solution.file.writeInitialValues = False
+        s.solution.file.writePeriod = 1e10
+        s.solution.sensors.writePeriod = 1e10
+        s.show.computationTime = False
+        s.show.statistics = False
+        s.show.globalTimers = False
         self.simulation_settings = s
         self.solver = exu.MainSolverImplicitSecondOrder()
         self._solver_initialized = False
