@@ -53,6 +53,7 @@ class RideResult:
     wall_time_s: float
     clipped_actions: int = 0
     path: Any = field(default=None, repr=False)   # the whipple_rl.paths.Path ridden
+    ode2: np.ndarray | None = field(default=None, repr=False)  # (n, n_ode2) Exudyn ODE2 coordinates, if recorded
 
     @property
     def steps(self) -> int:
@@ -123,7 +124,8 @@ def _failure_from_step(nxt, eta_y: float, eta_roll: float) -> str:
 
 
 def ride(policy, path, speed: float, duration: float | None = None, settings: str | None = None,
-         label: str | None = None, path_name: str | None = None, max_time: float | None = None) -> RideResult:
+         label: str | None = None, path_name: str | None = None, max_time: float | None = None,
+         record_ode2: bool = False) -> RideResult:
     """Ride ``policy`` along ``path`` at ``speed`` (m/s) from the path's start in the reference configuration.
 
     policy: a policy object or anything ``load_policy`` accepts ("lqr", a file, a run folder).
@@ -131,6 +133,7 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
     duration: ride time in s; ``None`` rides once around a closed path (to the end of an open one).
     settings: the env settings (default: the policy's own; the observation layouts must match).
     max_time: safety limit in s for ``duration=None`` (default: 3 x path length / speed + 30 s).
+    record_ode2: also record Exudyn's ODE2 coordinates per control step (for a solution file).
     The ride ends early when the bicycle fails: |roll| > 45 deg (``"roll"``), d(P, P_P0) > 3.5 m
     (``"distance"``) or a solver failure (``"solver"``).
     """
@@ -167,8 +170,12 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
                          f"({', '.join(policy.feature_names)}) but settings {settings!r} give {n_obs}")
 
     rows_t, rows_q, rows_t0, rows_s, rows_prev, rows_act, rows_P, rows_Q, rows_obs = ([] for _ in range(9))
+    rows_ode2 = []
+    system_data = env.base_env.sim.mbs.systemData if record_ode2 else None
 
     def record(data):
+        if system_data is not None:
+            rows_ode2.append(np.array(system_data.GetODE2Coordinates(), dtype=float))
         rows_t.append(float(data["time"].item()))
         rows_q.append(data["q"].numpy().astype(float).copy())
         rows_t0.append(float(data["t0_rear"].item()))
@@ -239,7 +246,7 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
         action=np.array(rows_act), P=np.array(rows_P), Q=np.array(rows_Q), observation=np.array(rows_obs),
         mean_distance=mean_d, max_distance=max_d, failed=bool(reason), failure_reason=reason,
         completed=completed, preview_spacing=_preview_spacing(settings, speed), wall_time_s=wall,
-        clipped_actions=max(clip_count, 0), path=path,
+        clipped_actions=max(clip_count, 0), path=path, ode2=np.array(rows_ode2) if record_ode2 else None,
     )
 
 

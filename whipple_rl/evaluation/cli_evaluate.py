@@ -1,0 +1,109 @@
+"""``whipple-rl evaluate``: speed sweeps of one or more policies, metrics.json and the T(v) figures.
+
+    whipple-rl evaluate --policy P[,P2,...] --paths benchmark,random --speeds 2:7:0.25 --out DIR [--json]
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+from whipple_rl.evaluation._cli import (add_policy_argument, eprint, fail, safe_name, to_jsonable, unique_labels,
+                                        write_json)
+
+
+def add_arguments(parser) -> None:
+    add_policy_argument(parser, multiple=True)
+    parser.add_argument("--paths", default="benchmark,random",
+                        help="path kinds, comma list of benchmark, random (default: benchmark,random)")
+    parser.add_argument("--speeds", default="2:7:0.25",
+                        help="speeds in m/s: start:stop:step (inclusive) or v1,v2,... in (0, 10] "
+                             "(default: 2:7:0.25, the paper's 21 speeds)")
+    parser.add_argument("--out", default="whipple-rl-eval", help="output folder (default: ./whipple-rl-eval)")
+    parser.add_argument("--json", action="store_true", help="also print metrics.json to stdout")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random paths (default: 0)")
+    parser.add_argument("--n-random", type=int, default=1, help="random paths per speed (default: 1)")
+    parser.add_argument("--random-duration", type=float, default=30.0,
+                        help="duration of a ride on a random path in s (default: 30)")
+    parser.add_argument("--workers", type=int, default=None, help="processes (default: 2 or the core count)")
+    parser.add_argument("--no-figures", action="store_true", help="write metrics.json only")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=30.0, workers=None,
+             settings=None, figures=True, progress=True, labels=None) -> dict:
+    """Run the sweep and write ``out/metrics.json`` (and figures); returns the metrics object."""
+    from pathlib import Path
+
+    import whipple_rl
+    from whipple_rl.evaluation.metrics import aggregate_T, parse_speeds, policy_summary
+    from whipple_rl.evaluation.sweep import parse_path_kinds, rows_without_results, sweep
+    from whipple_rl.explain.policies import load_policy
+
+    speeds = parse_speeds(speeds)
+    paths = parse_path_kinds(paths)
+    labels = labels or unique_labels(list(policies))
+    # load once here: bad names, foreign files and layout mismatches fail before any ride
+    described = []
+    for spec, label in zip(policies, labels):
+        policy = load_policy(spec, settings=settings)
+        described.append({"label": label, "spec": str(spec), "settings": policy.settings,
+                          "feature_names": list(policy.feature_names)})
+    start = time.perf_counter()
+    rows = sweep(list(policies), speeds, paths, labels=labels, seed=seed, n_random=n_random, settings=settings,
+                 workers=workers, progress=progress, random_duration=random_duration)
+    wall = time.perf_counter() - start
+    rows = rows_without_results(rows)
+    metrics = {
+        "results": rows,
+        "T": [a.as_dict() for a in aggregate_T(rows)],
+        "summary": policy_summary(rows),
+        "policies": described,
+        "speeds": speeds, "paths": paths, "seed": seed, "n_random": n_random, "random_duration_s": random_duration,
+        "settings": settings, "library_version": whipple_rl.__version__, "wall_time_s": round(wall, 3),
+        "units": {"speed": "m/s", "distance": "m"}, "figures": [],
+    }
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if figures:
+        metrics["figures"] = [str(p) for p in write_sweep_figures(rows, out, labels, paths)]
+    write_json(metrics, out / "metrics.json")
+    return metrics
+
+
+def write_sweep_figures(rows, out, labels, paths):
+    from whipple_rl.evaluation.figures import plot_distances_over_speed, plot_T_over_speed
+
+    written = []
+    for kind in paths:
+        written.append(plot_T_over_speed(rows, out / f"T_over_speed_{kind}.png", path_kind=kind))
+        if len(labels) > 1:  # T(v) over all agents together
+            written.append(plot_T_over_speed(rows, out / f"T_over_speed_{kind}_all_agents.png", path_kind=kind,
+                                             groups={f"all {len(labels)} agents": list(labels)},
+                                             title=f"T(v) over {len(labels)} agents on {kind} paths"))
+        for label in labels:
+            written.append(plot_distances_over_speed(rows, out / f"distances_{safe_name(label)}_{kind}.png",
+                                                     policy=label, path_kind=kind))
+    return written
+
+
+def run(args) -> int:
+    from whipple_rl.explain.policies import split_policy_list
+
+    try:
+        policies = split_policy_list(args.policy)
+        metrics = evaluate(policies, args.speeds, args.paths, args.out, seed=args.seed, n_random=args.n_random,
+                           random_duration=args.random_duration, workers=args.workers, settings=args.settings,
+                           figures=not args.no_figures, progress=not args.no_progress)
+    except (ValueError, FileNotFoundError, NotImplementedError, ImportError) as exc:
+        return fail(str(exc))
+    if args.json:
+        json.dump(to_jsonable(metrics), sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    else:
+        for s in metrics["summary"]:
+            print(f"{s['policy']:<24} {s['path']:<9} rides {s['rides']:3d}  failed {s['failed_rides']:2d}  "
+                  f"max mean distance {s['max_mean_distance']:.3f} m (at {s['speed_of_max_mean_distance']:g} m/s)  "
+                  f"max distance {s['max_max_distance']:.3f} m (at {s['speed_of_max_max_distance']:g} m/s)")
+    eprint(f"wrote {args.out}/metrics.json ({len(metrics['results'])} rides, {metrics['wall_time_s']:.1f} s)")
+    return 0

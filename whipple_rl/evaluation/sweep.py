@@ -1,0 +1,219 @@
+"""Speed sweeps: every policy at every speed on the benchmark path and on random paths.
+
+Paper section 5.3: 21 speeds 2..7 m/s in 0.25 m/s steps; random paths of the training family
+(curriculum part 4) starting at the origin, a fresh path per ride, 30 s rides; the benchmark path
+once around. The same random paths (seeded by ``seed``, speed index and repeat) are used for every
+policy, so that agents are compared on equal terms. Rides run in a process pool.
+"""
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+
+from whipple_rl.evaluation.metrics import DEFAULT_SPEEDS, check_speed
+
+PATH_KINDS = ("benchmark", "random")
+#: duration of a ride on a random path (s)
+RANDOM_DURATION = 30.0
+
+
+@dataclass(frozen=True)
+class RideJob:
+    """One ride of a sweep; ``policy`` is a spec string (loaded in the worker) or a picklable policy."""
+
+    policy: Any
+    label: str
+    path: str            # "benchmark" or "random"
+    speed: float
+    seed: int = 0        # random paths: seed of the path
+    repeat: int = 0
+    settings: str | None = None
+    duration: float | None = None
+    keep_result: bool = False
+
+
+def parse_path_kinds(text: str | Sequence[str]) -> list[str]:
+    """``"benchmark,random"`` -> ``["benchmark", "random"]``; ``ValueError`` for anything else."""
+    items = [p.strip() for p in (text.split(",") if isinstance(text, str) else text)]
+    if not items or any(p not in PATH_KINDS for p in items):
+        raise ValueError(f"paths: expected a comma list of {', '.join(PATH_KINDS)}, got {text!r}")
+    return list(dict.fromkeys(items))
+
+
+def random_eval_path(seed: int, speed_index: int = 0, repeat: int = 0, duration: float = RANDOM_DURATION,
+                     max_speed: float = 7.0):
+    """A random path of the last curriculum part starting at the origin, heading along +x.
+
+    Seeded by (seed, speed_index, repeat); long enough for ``duration`` s at ``max_speed`` plus the preview.
+    """
+    from whipple_rl.paths import PathRanges, random_path
+
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(speed_index), int(repeat)]))
+    min_length = duration * max_speed + 5.0 * max_speed * 0.4 + 10.0
+    return random_path(PathRanges.for_part(4), rng, start=(0.0, 0.0), heading=0.0, min_length=min_length)
+
+
+_POLICY_CACHE: dict[str, Any] = {}
+
+
+def _policy_for(job: RideJob):
+    from whipple_rl.explain.policies import load_policy
+
+    if isinstance(job.policy, str):
+        key = f"{job.policy}|{job.settings}"
+        if key not in _POLICY_CACHE:
+            _POLICY_CACHE[key] = load_policy(job.policy, settings=job.settings)
+        return _POLICY_CACHE[key]
+    return load_policy(job.policy, settings=job.settings)
+
+
+def run_job(job: RideJob, speed_index: int = 0) -> dict:
+    """Ride one job; returns its result row (with ``"result"``: the RideResult when ``keep_result``)."""
+    from whipple_rl.evaluation.ride import ride
+    from whipple_rl.paths import benchmark_path
+
+    policy = _policy_for(job)
+    if job.path == "benchmark":
+        path = benchmark_path()
+        duration = job.duration
+    else:
+        duration = job.duration if job.duration is not None else RANDOM_DURATION
+        path = random_eval_path(job.seed, speed_index, job.repeat, duration=duration,
+                                max_speed=max(7.0, job.speed))
+    result = ride(policy, path, job.speed, duration=duration, settings=job.settings, label=job.label,
+                  path_name=job.path)
+    row = {"path": job.path, "speed": job.speed, "policy": job.label, "mean_distance": result.mean_distance,
+           "max_distance": result.max_distance, "failed": result.failed,
+           "failure_reason": result.failure_reason, "steps": result.steps, "ride_time_s": float(result.t[-1]),
+           "completed": result.completed, "wall_time_s": result.wall_time_s, "settings": result.settings}
+    if job.path == "random":
+        row.update(path_seed=job.seed, path_index=speed_index, repeat=job.repeat)
+    if job.keep_result:
+        row["result"] = result
+    return row
+
+
+def _run_indexed(args):
+    job, speed_index = args
+    return run_job(job, speed_index)
+
+
+def _init_worker() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:  # pragma: no cover
+        pass
+
+
+def _expected_cost(job: RideJob) -> float:
+    """Rough control steps of a job (to start the longest rides first)."""
+    if job.path == "benchmark":
+        return 1.0e4 / job.speed
+    return (job.duration or RANDOM_DURATION) / 0.05
+
+
+def make_jobs(policies: Sequence[Any], speeds: Iterable[float] = DEFAULT_SPEEDS,
+              paths: Sequence[str] = PATH_KINDS, labels: Sequence[str] | None = None, seed: int = 0,
+              n_random: int = 1, settings: str | None = None, keep_results: bool = False,
+              random_duration: float = RANDOM_DURATION) -> list[tuple[RideJob, int]]:
+    """The (job, speed index) pairs of a sweep, in a stable order (policy, path, speed, repeat)."""
+    speeds = [check_speed(v) for v in speeds]
+    paths = parse_path_kinds(paths)
+    if labels is None:
+        labels = [p if isinstance(p, str) else (getattr(p, "source", "") or f"policy{i}") for i, p in
+                  enumerate(policies)]
+    if len(labels) != len(policies):
+        raise ValueError("labels must have one entry per policy")
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"policy labels must be unique, got {list(labels)}")
+    if int(n_random) < 1:
+        raise ValueError(f"n_random must be >= 1, got {n_random!r}")
+    jobs = []
+    for policy, label in zip(policies, labels):
+        for kind in paths:
+            for i, v in enumerate(speeds):
+                repeats = range(int(n_random)) if kind == "random" else range(1)
+                for r in repeats:
+                    jobs.append((RideJob(policy=policy, label=str(label), path=kind, speed=v, seed=int(seed),
+                                         repeat=r, settings=settings,
+                                         duration=random_duration if kind == "random" else None,
+                                         keep_result=keep_results), i))
+    return jobs
+
+
+def sweep(policies: Sequence[Any], speeds: Iterable[float] = DEFAULT_SPEEDS, paths: Sequence[str] = PATH_KINDS,
+          labels: Sequence[str] | None = None, seed: int = 0, n_random: int = 1, settings: str | None = None,
+          workers: int | None = None, progress: bool | Callable | None = None, keep_results: bool = False,
+          random_duration: float = RANDOM_DURATION) -> list[dict]:
+    """Ride every policy at every speed on every path kind; returns the result rows.
+
+    policies: specs for ``load_policy`` (strings load once per worker) or policy objects (must pickle
+    for ``workers > 1``). workers: processes (default: ``min(2, os.cpu_count())``; 1 = in this
+    process). progress: True for a tqdm bar, or a callable called with each finished row.
+    Rows come back in the order of :func:`make_jobs`.
+    """
+    jobs = make_jobs(policies, speeds, paths, labels=labels, seed=seed, n_random=n_random, settings=settings,
+                     keep_results=keep_results, random_duration=random_duration)
+    if workers is None:
+        workers = min(2, os.cpu_count() or 1)
+    workers = max(1, min(int(workers), len(jobs)))
+    bar = None
+    if progress is True:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(jobs), desc="rides", unit="ride")
+
+    def done(row):
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"{row['policy'][-20:]} {row['path']} {row['speed']:g} m/s")
+        elif callable(progress):
+            progress(row)
+
+    rows: list[dict | None] = [None] * len(jobs)
+    try:
+        if workers == 1:
+            for k, job in enumerate(jobs):
+                rows[k] = _run_indexed(job)
+                done(rows[k])
+        else:
+            import multiprocessing as mp
+
+            order = sorted(range(len(jobs)), key=lambda k: -_expected_cost(jobs[k][0]))
+            with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                     initializer=_init_worker) as pool:
+                futures = {pool.submit(_run_indexed, jobs[k]): k for k in order}
+                for fut in as_completed(futures):
+                    k = futures[fut]
+                    rows[k] = fut.result()
+                    done(rows[k])
+    finally:
+        if bar is not None:
+            bar.close()
+    return [r for r in rows if r is not None]
+
+
+def rows_without_results(rows: Iterable[dict]) -> list[dict]:
+    """Rows with the ``"result"`` objects dropped (JSON-ready), floats rounded to 1e-6."""
+    out = []
+    for row in rows:
+        clean = {}
+        for k, v in row.items():
+            if k == "result":
+                continue
+            if isinstance(v, float):
+                v = round(v, 6) if math.isfinite(v) else None
+            elif isinstance(v, (np.floating, np.integer, np.bool_)):
+                v = v.item()
+            clean[k] = v
+        out.append(clean)
+    return out
