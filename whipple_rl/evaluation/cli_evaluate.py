@@ -66,7 +66,9 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if figures:
-        metrics["figures"] = [str(p) for p in write_sweep_figures(rows, out, labels, paths)]
+        written = write_sweep_figures(rows, out, labels, paths)
+        written += write_training_figures(policies, labels, out)
+        metrics["figures"] = [str(p) for p in written]
     write_json(metrics, out / "metrics.json")
     return metrics
 
@@ -84,6 +86,24 @@ def write_sweep_figures(rows, out, labels, paths):
         for label in labels:
             written.append(plot_distances_over_speed(rows, out / f"distances_{safe_name(label)}_{kind}.png",
                                                      policy=label, path_kind=kind))
+    return written
+
+
+def write_training_figures(policies, labels, out):
+    """Validation curve and curriculum parts for every policy given as a run folder (paper fig. 8)."""
+    from pathlib import Path
+
+    from whipple_rl.evaluation.figures import plot_training
+
+    written = []
+    for spec, label in zip(policies, labels):
+        run_dir = Path(str(spec))
+        if not run_dir.is_dir():
+            continue
+        try:
+            written.append(plot_training(run_dir, out / f"training_{safe_name(label)}.png"))
+        except FileNotFoundError as exc:
+            eprint(f"note: no training figure for {spec}: {exc}")
     return written
 
 

@@ -171,38 +171,45 @@ def plot_trajectory(result, out: str | Path, n_frames: int = 6, title: str | Non
 
 
 def read_training_log(run_dir: str | Path) -> dict[str, np.ndarray]:
-    """Validation error and curriculum part over steps from a run folder.
+    """Validation error and curriculum part over training steps from a run folder.
 
-    Reads ``logs/validation.csv`` (columns ``step``, ``validation_error``, ``part``), falling back
-    to ``summary.json``'s ``"validations"`` list of ``{"step", "validation_error", "part"}``.
-    Returns arrays ``step``, ``validation_error``, ``part``.
+    Reads ``summary.json``'s ``"validations"`` list (``{"step", "part", "mean_error", ...}``, written
+    by ``whipple-rl train``); falls back to the CSV logs ``logs/train/scalars/validation/mean_error.csv``
+    and ``logs/train/scalars/curriculum/part.csv`` (lines ``step,value``). Returns arrays ``step``,
+    ``validation_error``, ``part`` (one entry per validation).
     """
     run_dir = Path(run_dir)
-    rows: list[dict] = []
-    csv_path = run_dir / "logs" / "validation.csv"
-    if csv_path.is_file():
-        with csv_path.open(newline="") as fh:
-            rows = list(csv.DictReader(fh))
-    else:
-        summary = run_dir / "summary.json"
-        if summary.is_file():
-            rows = list(json.loads(summary.read_text()).get("validations", []))
-    if not rows:
-        raise FileNotFoundError(f"{str(run_dir)!r}: no logs/validation.csv and no validations in summary.json")
+    summary = run_dir / "summary.json"
+    if summary.is_file():
+        vals = json.loads(summary.read_text()).get("validations") or []
+        if vals:
+            def col(*names):
+                out = []
+                for v in vals:
+                    value = next((v[n] for n in names if v.get(n) is not None), math.nan)
+                    out.append(float(value))
+                return np.array(out, dtype=float)
 
-    def col(*names, default=math.nan):
-        out = []
-        for r in rows:
-            for n in names:
-                if n in r and r[n] not in ("", None):
-                    out.append(float(r[n]))
-                    break
-            else:
-                out.append(default)
-        return np.array(out, dtype=float)
+            return {"step": col("step", "steps"), "validation_error": col("mean_error", "validation_error"),
+                    "part": col("part", "curriculum_part")}
+    scalars = run_dir / "logs" / "train" / "scalars"
+    err_csv, part_csv = scalars / "validation" / "mean_error.csv", scalars / "curriculum" / "part.csv"
+    if err_csv.is_file():
+        def read(p: Path) -> np.ndarray:
+            with p.open(newline="") as fh:
+                rows = [r for r in csv.reader(fh) if len(r) >= 2]
+            return np.array([[float(r[0]), float(r[1])] for r in rows], dtype=float).reshape(-1, 2)
 
-    return {"step": col("step", "steps"), "validation_error": col("validation_error", "error", "e"),
-            "part": col("part", "curriculum_part")}
+        err = read(err_csv)
+        part = read(part_csv) if part_csv.is_file() else np.empty((0, 2))
+        if part.size:  # the part logged at (or last before) each validation step
+            idx = np.searchsorted(part[:, 0], err[:, 0], side="right") - 1
+            parts = np.where(idx >= 0, part[np.clip(idx, 0, None), 1], np.nan)
+        else:
+            parts = np.full(len(err), np.nan)
+        return {"step": err[:, 0], "validation_error": err[:, 1], "part": parts}
+    raise FileNotFoundError(f"{str(run_dir)!r}: no validations in summary.json and no "
+                            f"logs/train/scalars/validation/mean_error.csv")
 
 
 def plot_training(run_dir: str | Path, out: str | Path, sma: int = 20, title: str | None = None) -> Path:
