@@ -37,7 +37,7 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
 
     import whipple_rl
     from whipple_rl.evaluation.metrics import aggregate_T, parse_speeds, policy_summary
-    from whipple_rl.evaluation.sweep import parse_path_kinds, rows_without_results, sweep
+    from whipple_rl.evaluation.sweeps import parse_path_kinds, rows_without_results, sweep
     from whipple_rl.explain.policies import load_policy
 
     speeds = parse_speeds(speeds)

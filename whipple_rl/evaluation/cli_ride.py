@@ -36,8 +36,8 @@ def ride_and_plot(policy, path_kind, speed, out, duration=None, seed=0, animate=
 
     from whipple_rl.evaluation.figures import plot_ride_over_arclength, plot_trajectory
     from whipple_rl.evaluation.metrics import check_speed
-    from whipple_rl.evaluation.ride import ride
-    from whipple_rl.evaluation.sweep import RANDOM_DURATION, random_eval_path
+    from whipple_rl.evaluation.rides import ride
+    from whipple_rl.evaluation.sweeps import RANDOM_DURATION, random_eval_path
     from whipple_rl.paths import benchmark_path
 
     speed = check_speed(speed)

@@ -51,7 +51,7 @@ def demo(policy="pretrained", speeds=DEMO_SPEEDS, out="whipple-rl-demo", workers
 
     from whipple_rl.evaluation.figures import plot_distances_over_speed, plot_ride_over_arclength, plot_trajectory
     from whipple_rl.evaluation.metrics import parse_speeds
-    from whipple_rl.evaluation.sweep import rows_without_results, sweep
+    from whipple_rl.evaluation.sweeps import rows_without_results, sweep
 
     speeds = parse_speeds(speeds)
     spec, label, notices = choose_policy(policy)

@@ -74,7 +74,7 @@ def _policy_for(job: RideJob):
 
 def run_job(job: RideJob, speed_index: int = 0) -> dict:
     """Ride one job; returns its result row (with ``"result"``: the RideResult when ``keep_result``)."""
-    from whipple_rl.evaluation.ride import ride
+    from whipple_rl.evaluation.rides import ride
     from whipple_rl.paths import benchmark_path
 
     policy = _policy_for(job)
