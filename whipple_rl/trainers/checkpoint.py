@@ -1,0 +1,166 @@
+"""Atomic checkpoints of a training run, and loading the deployed deterministic actor.
+
+Files of a run DIR: ``checkpoint.pt`` (resumable state), ``deployed.pt`` (the deployed actor),
+``summary.json``, ``logs/``, optionally ``buffer/`` (TorchRL memmap storage of the replay buffer) and
+``policy.pt`` (written by ``whipple_rl.explain.export.export_policy``).
+All files are written to a temporary name first and moved into place (``os.replace``), so a crash
+never leaves a half-written checkpoint; an unreadable or mismatched checkpoint is never overwritten.
+"""
+from __future__ import annotations
+
+import os
+import random
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+CHECKPOINT_NAME = "checkpoint.pt"
+DEPLOYED_NAME = "deployed.pt"
+CHECKPOINT_FORMAT = "whipple-rl-checkpoint"
+DEPLOYED_FORMAT = "whipple-rl-deployed-actor"
+VERSION = 1
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be used: unreadable, not ours, or from another run configuration."""
+
+
+def atomic_torch_save(obj: Any, path: str | os.PathLike) -> None:
+    """``torch.save`` to ``path`` via a temporary file in the same folder and ``os.replace``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "wb") as fh:
+            torch.save(obj, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def atomic_write_text(text: str, path: str | os.PathLike) -> None:
+    """Write ``text`` to ``path`` atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def save_buffer_atomic(replay_buffer, folder: str | os.PathLike) -> None:
+    """Dump a TorchRL replay buffer (memmap storage) to ``folder``, replacing it atomically."""
+    folder = Path(folder)
+    tmp = folder.with_name(f".{folder.name}.tmp")
+    old = folder.with_name(f".{folder.name}.old")
+    for p in (tmp, old):
+        if p.exists():
+            shutil.rmtree(p)
+    replay_buffer.dumps(tmp)
+    if folder.exists():
+        os.replace(folder, old)
+    os.replace(tmp, folder)
+    if old.exists():
+        shutil.rmtree(old)
+
+
+def rng_state() -> dict:
+    """RNG states of torch, numpy (global) and python's random, in a weights_only-loadable form."""
+    name, keys, pos, has_gauss, cached = np.random.get_state()
+    return {"torch": torch.get_rng_state(),
+            "numpy": {"name": name, "keys": torch.from_numpy(keys.astype(np.int64)), "pos": int(pos),
+                      "has_gauss": int(has_gauss), "cached": float(cached)},
+            "python": random.getstate()}
+
+
+def set_rng_state(state: dict) -> None:
+    torch.set_rng_state(state["torch"])
+    n = state["numpy"]
+    np.random.set_state((n["name"], n["keys"].numpy().astype(np.uint32), n["pos"], n["has_gauss"], n["cached"]))
+    py = state["python"]
+    random.setstate((py[0], tuple(py[1]), py[2]))
+
+
+def _load(path: Path, expected_format: str) -> dict:
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # unreadable, truncated, not a torch file
+        raise CheckpointError(f"{str(path)!r} is not a readable {expected_format} file "
+                              f"({type(exc).__name__}: {exc}); it was left untouched") from exc
+    if not isinstance(data, dict) or data.get("format") != expected_format:
+        raise CheckpointError(f"{str(path)!r} is not a {expected_format} file; it was left untouched")
+    if data.get("version") != VERSION:
+        raise CheckpointError(f"{str(path)!r} has version {data.get('version')!r}, expected {VERSION}")
+    return data
+
+
+def load_checkpoint(path: str | os.PathLike, settings: str | None = None,
+                    preset: dict | None = None) -> dict:
+    """Load a training checkpoint; with ``settings``/``preset`` given, check that they match.
+
+    Raises CheckpointError (clear message, file untouched) when unreadable or mismatched.
+    """
+    path = Path(path)
+    if path.is_dir():
+        path = path / CHECKPOINT_NAME
+    if not path.exists():
+        raise CheckpointError(f"no checkpoint at {str(path)!r}")
+    data = _load(path, CHECKPOINT_FORMAT)
+    if settings is not None and data["settings"] != settings:
+        raise CheckpointError(f"{str(path)!r} was trained with settings {data['settings']!r}, "
+                              f"not {settings!r}; use the same --settings or another --out")
+    if preset is not None and data["preset"] != preset:
+        diff = sorted(k for k in set(preset) | set(data["preset"]) if preset.get(k) != data["preset"].get(k))
+        raise CheckpointError(f"{str(path)!r} was trained with preset {data['preset'].get('name')!r} "
+                              f"which differs from {preset.get('name')!r} in {', '.join(diff)}; "
+                              f"use the same --preset or another --out")
+    return data
+
+
+def deployed_record(net_state: dict, *, n_obs: int, hidden: tuple[int, ...], limit: float, settings: str,
+                    preset: str, steps: int, seed: int, deployed_kind: str, curriculum_complete: bool,
+                    validation_error: float | None) -> dict:
+    """The content of ``deployed.pt``."""
+    return {"format": DEPLOYED_FORMAT, "version": VERSION, "net_state": net_state, "n_obs": int(n_obs),
+            "hidden": [int(h) for h in hidden], "limit": float(limit), "settings": settings,
+            "preset": preset, "steps": int(steps), "seed": int(seed), "deployed_kind": deployed_kind,
+            "curriculum_complete": bool(curriculum_complete),
+            "validation_error": None if validation_error is None else float(validation_error)}
+
+
+def load_deterministic_actor(run_dir_or_checkpoint: str | os.PathLike) -> tuple[torch.nn.Module, dict]:
+    """The deployed deterministic actor of a run and its metadata.
+
+    Accepts a run DIR (uses ``deployed.pt``, else the current actor of ``checkpoint.pt``), a
+    ``deployed.pt`` file or a ``checkpoint.pt`` file. The module maps float32 observations
+    [..., n_obs] to the steering set angle [..., 1] in rad: limit * tanh(loc), limit = 70 deg.
+    The dict holds settings, preset, steps, seed, n_obs, deployed_kind, curriculum_complete,
+    validation_error.
+    """
+    from .agent import deterministic_actor
+
+    path = Path(run_dir_or_checkpoint)
+    if path.is_dir():
+        path = path / DEPLOYED_NAME if (path / DEPLOYED_NAME).exists() else path / CHECKPOINT_NAME
+    if not path.exists():
+        raise CheckpointError(f"no deployed actor or checkpoint at {str(run_dir_or_checkpoint)!r}")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+        fmt = data.get("format") if isinstance(data, dict) else None
+    except Exception as exc:
+        raise CheckpointError(f"{str(path)!r} is unreadable ({type(exc).__name__}: {exc})") from exc
+    if fmt == DEPLOYED_FORMAT:
+        rec = data
+    elif fmt == CHECKPOINT_FORMAT:
+        rec = data.get("deployed") or data["current_actor"]
+    else:
+        raise CheckpointError(f"{str(path)!r} is neither a deployed actor nor a checkpoint")
+    module = deterministic_actor(rec["n_obs"], tuple(rec["hidden"]), rec["net_state"], rec["limit"])
+    meta = {k: v for k, v in rec.items() if k not in ("net_state", "format", "version")}
+    meta["source"] = str(path)
+    return module, meta

@@ -1,0 +1,567 @@
+"""The SAC training loop with curriculum, validation, checkpoints and logs.
+
+Collection: a TorchRL ``Collector`` over a ``ParallelEnv`` of ``preset.workers`` worker processes.
+With ``preset.overlap`` the collector runs in a background thread with its own copy of the actor
+(weights copied after every round of updates), so the env workers step while the main thread
+learns; otherwise collection and updates alternate. Learning: TorchRL ``SACLoss`` (twin Q, targets,
+automatic entropy tuning), ``SoftUpdate``, a ``ReplayBuffer`` (``LazyTensorStorage``, or
+``LazyMemmapStorage`` when the buffer is checkpointed).
+"""
+from __future__ import annotations
+
+import copy
+import functools
+import json
+import math
+import os
+import queue
+import random
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+
+from . import checkpoint as ckpt
+from .agent import STEER_LIMIT, build_actor, build_sac, deterministic_actor
+from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, ride_error, validation_success
+from .presets import PRESETS, Preset
+
+EXIT_OK, EXIT_ERROR, EXIT_NAN = 0, 2, 3
+_KEEP_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
+              ("next", "terminated")]
+
+
+def default_env_factory(settings: str, seed: int | None = None, **kwargs):
+    """``whipple_rl.envs.make_env`` (imported late)."""
+    from whipple_rl.envs import make_env
+
+    return make_env(settings, seed=seed, **kwargs)
+
+
+@dataclass
+class TrainConfig:
+    """Everything a run needs. Steps are environment steps summed over workers (learning steps)."""
+
+    settings: str = "prop"
+    seed: int = 0
+    total_steps: int = 100_000
+    out_dir: str = "runs/prop-0"
+    preset: Preset = PRESETS["fast"]
+    resume: bool = False
+    save_buffer: bool = False
+    checkpoint_every: int = 25_000
+    log_every: int = 2_000
+    progress: bool = True
+    # curriculum and validation (paper 4.2, 4.3)
+    n_dec: int = 10_000
+    n_max: int = 1200
+    min_gap: int = 4000
+    val_rides: int = 10
+    val_ride_steps: int = 600          # 30 s at 0.05 s per control step
+    eta_y: float = ETA_Y
+    eta_e: float = ETA_E
+    distance_key: str = "distance"     # per-step t0 (m) in the env's ("next", key)
+    # environment
+    env_factory: Callable[..., Any] | None = None   # (settings, seed=..., **env_kwargs) -> EnvBase
+    env_kwargs: dict = field(default_factory=dict)
+    for_part: Callable[[int], Any] | None = None
+    lerp: Callable[[Any, Any, float], Any] | None = None
+    export: bool = True
+
+
+@dataclass
+class TrainResult:
+    status: str          # "done", "interrupted", "nan_loss"
+    exit_code: int
+    summary: dict
+
+
+class _NaNLoss(RuntimeError):
+    pass
+
+
+class _Collection:
+    """Collector over the (parallel) env; optionally runs in a background thread."""
+
+    def __init__(self, cfg: TrainConfig, actor_net_train, n_obs: int, seed_base: int, random_frames: int) -> None:
+        from torchrl.collectors import Collector
+        from torchrl.envs import ParallelEnv
+
+        p = cfg.preset
+        factory = cfg.env_factory or default_env_factory
+        fns = [functools.partial(factory, cfg.settings, seed=seed_base + i, **cfg.env_kwargs)
+               for i in range(p.workers)]
+        self.env = fns[0]() if p.workers == 1 else ParallelEnv(p.workers, fns, mp_start_method="spawn")
+        self.workers = p.workers
+        self.overlap = p.overlap
+        self.train_net = actor_net_train
+        if self.overlap:
+            actor, self.net = build_actor(n_obs, p.hidden)
+            self.net.load_state_dict(actor_net_train.state_dict())
+        else:
+            actor, self.net = None, actor_net_train
+        self._actor = actor
+        self._pending_ranges = None
+        self.collector = None
+        self._collector_args = dict(frames_per_batch=p.frames_per_batch, total_frames=-1,
+                                    init_random_frames=random_frames or None,
+                                    auto_register_policy_transforms=False)
+        self._Collector = Collector
+        self._queue: queue.Queue = queue.Queue(maxsize=2)
+        self._stop = threading.Event()
+        self._thread = None
+        self.wait_s = 0.0
+
+    def start(self, train_actor, ranges) -> None:
+        self.set_ranges(ranges)
+        self._apply_ranges()
+        policy = self._actor if self.overlap else train_actor
+        self.collector = self._Collector(self.env, policy, **self._collector_args)
+        self._iter = iter(self.collector)
+        if self.overlap:
+            self._thread = threading.Thread(target=self._run, name="collector", daemon=True)
+            self._thread.start()
+
+    def set_ranges(self, ranges) -> None:
+        self._pending_ranges = ranges
+        if not self.overlap:
+            self._apply_ranges()
+
+    def _apply_ranges(self) -> None:
+        r, self._pending_ranges = self._pending_ranges, None
+        if r is not None:
+            if self.workers > 1 and getattr(self.env, "is_closed", False):
+                self.env.start()
+            self.env.set_reset_ranges(r)
+
+    def sync_weights(self) -> None:
+        if self.overlap:
+            with torch.no_grad():
+                for dst, src in zip(self.net.parameters(), self.train_net.parameters()):
+                    dst.copy_(src)
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set():
+                self._apply_ranges()
+                batch = next(self._iter).select(*_KEEP_KEYS).clone()
+                while not self._stop.is_set():
+                    try:
+                        self._queue.put(batch, timeout=0.2)
+                        break
+                    except queue.Full:
+                        continue
+        except BaseException as exc:  # hand it to the main thread
+            self._queue.put(exc)
+
+    def next_batch(self) -> TensorDict:
+        t0 = time.perf_counter()
+        if self.overlap:
+            item = self._queue.get()
+            if isinstance(item, BaseException):
+                raise RuntimeError(f"collector thread failed: {item!r}") from item
+            batch = item
+        else:
+            batch = next(self._iter).select(*_KEEP_KEYS).clone()
+        self.wait_s += time.perf_counter() - t0
+        return batch
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=30)
+        try:
+            if self.collector is not None:
+                self.collector.shutdown()
+        except Exception:
+            pass
+        try:
+            if not getattr(self.env, "is_closed", True):
+                self.env.close()
+        except Exception:
+            pass
+
+
+class Trainer:
+    """One training run (see ``train``)."""
+
+    def __init__(self, cfg: TrainConfig, callbacks: list[Callable[["Trainer"], None]] | None = None) -> None:
+        self.cfg = cfg
+        self.callbacks = list(callbacks or [])
+        self.out = Path(cfg.out_dir)
+        self.preset = cfg.preset
+        self.steps = 0
+        self.updates = 0
+        self.episodes = 0
+        self.wall_before = 0.0
+        self.validations: list[dict] = []
+        self.deployed: dict | None = None      # last validated after curriculum end
+        self.best: dict | None = None          # best validated (fallback)
+        self.last_checkpoint_steps: int | None = None
+        self.last_losses: dict[str, float] = {}
+        self.time_update_s = self.time_validation_s = 0.0
+        self._session_steps = self._session_updates = 0
+
+    # -- set up ---------------------------------------------------------------------------------
+    def _factory(self):
+        return self.cfg.env_factory or default_env_factory
+
+    def _setup(self) -> None:
+        cfg, p = self.cfg, self.preset
+        ck_path = self.out / ckpt.CHECKPOINT_NAME
+        self._resume_data = None
+        if cfg.resume:
+            self._resume_data = ckpt.load_checkpoint(ck_path, cfg.settings, p.to_dict())
+        elif ck_path.exists():
+            raise ckpt.CheckpointError(f"{str(self.out)!r} already holds a run ({ckpt.CHECKPOINT_NAME}); "
+                                       f"pass --resume to continue it or choose another --out")
+        self.out.mkdir(parents=True, exist_ok=True)
+        torch.manual_seed(cfg.seed)
+        np.random.seed(cfg.seed % 2**32)
+        random.seed(cfg.seed)
+        torch.set_num_threads(p.torch_threads)
+        self.val_env = self._factory()(cfg.settings, seed=cfg.seed * 7919 + 104_729, **cfg.env_kwargs)
+        self.n_obs = int(self.val_env.observation_spec["observation"].shape[-1])
+        self.sac = build_sac(self.n_obs, p)
+        self.curriculum = Curriculum(cfg.n_dec, cfg.for_part, cfg.lerp)
+        self.schedule = ValidationSchedule(p.workers, cfg.n_max, cfg.min_gap)
+        self.rb = self._make_buffer()
+        if self._resume_data is not None:
+            self._restore(self._resume_data)
+        self.det = deterministic_actor(self.n_obs, p.hidden)
+        self._ep_reward = np.zeros(p.workers)
+        self._ep_len = np.zeros(p.workers, dtype=np.int64)
+        self._ep_done_rewards: list[float] = []
+        self._ep_done_lens: list[int] = []
+        self._loggers = self._make_loggers()
+
+    def _make_buffer(self):
+        from torchrl.data import LazyMemmapStorage, LazyTensorStorage, ReplayBuffer
+        from torchrl.data.replay_buffers.samplers import RandomSampler
+
+        p = self.preset
+        if self.cfg.save_buffer:
+            storage = LazyMemmapStorage(p.buffer_size, scratch_dir=str(self.out / ".buffer-scratch"))
+        else:
+            storage = LazyTensorStorage(p.buffer_size)
+        return ReplayBuffer(storage=storage, sampler=RandomSampler(), batch_size=p.batch_size)
+
+    def _make_loggers(self) -> list:
+        from torchrl.record.loggers import CSVLogger
+
+        logs = self.out / "logs"
+        loggers = [CSVLogger(exp_name="train", log_dir=str(logs))]
+        try:
+            import tensorboard  # noqa: F401
+            from torchrl.record.loggers import TensorboardLogger
+
+            loggers.append(TensorboardLogger(exp_name="tensorboard", log_dir=str(logs)))
+        except Exception:  # TensorBoard is optional
+            pass
+        return loggers
+
+    def _log(self, values: dict[str, float]) -> None:
+        for lg in self._loggers:
+            for k, v in values.items():
+                if v is not None and math.isfinite(float(v)):
+                    lg.log_scalar(k, float(v), step=self.steps)
+
+    # -- state ----------------------------------------------------------------------------------
+    def _restore(self, d: dict) -> None:
+        self.sac.loss.load_state_dict(d["loss"])
+        self.sac.optim_actor.load_state_dict(d["optim_actor"])
+        self.sac.optim_critic.load_state_dict(d["optim_critic"])
+        self.sac.optim_alpha.load_state_dict(d["optim_alpha"])
+        self.curriculum.load_state_dict(d["curriculum"])
+        self.schedule.load_state_dict(d["schedule"])
+        c = d["counters"]
+        self.steps, self.updates, self.episodes = int(c["steps"]), int(c["updates"]), int(c["episodes"])
+        self.wall_before = float(c["wall_seconds"])
+        self.time_update_s = float(c.get("time_update_s", 0.0))
+        self.time_validation_s = float(c.get("time_validation_s", 0.0))
+        self._time_collect_before = float(c.get("time_collect_s", 0.0))
+        self.validations = list(d["validations"])
+        self.deployed, self.best = d.get("deployed"), d.get("best")
+        self.last_checkpoint_steps = self.steps
+        ckpt.set_rng_state(d["rng"])
+        buf = self.out / "buffer"
+        if d.get("buffer") and buf.exists():
+            self.rb.loads(buf)
+
+    def _net_state(self) -> dict:
+        return {k: v.detach().clone() for k, v in self.sac.actor_net.state_dict().items()}
+
+    def _record(self, kind: str, steps: int, error: float | None, complete: bool) -> dict:
+        return ckpt.deployed_record(self._net_state(), n_obs=self.n_obs, hidden=self.preset.hidden,
+                                    limit=STEER_LIMIT, settings=self.cfg.settings, preset=self.preset.name,
+                                    steps=steps, seed=self.cfg.seed, deployed_kind=kind,
+                                    curriculum_complete=complete, validation_error=error)
+
+    def _params_finite(self) -> bool:
+        return all(torch.isfinite(v).all() for v in self.sac.loss.state_dict().values()
+                   if isinstance(v, torch.Tensor) and v.is_floating_point())
+
+    def wall_seconds(self) -> float:
+        return self.wall_before + (time.perf_counter() - self._t_start)
+
+    def _deployed_for_export(self) -> dict:
+        if self.deployed is not None:
+            return self.deployed
+        if self.best is not None:
+            return self.best
+        return self._record("last_unvalidated", self.steps, None, self.curriculum.complete)
+
+    def save_checkpoint(self) -> None:
+        """Write checkpoint.pt, deployed.pt, summary.json (and the buffer when asked) atomically."""
+        if not self._params_finite():
+            raise _NaNLoss("parameters are not finite; checkpoint not written")
+        data = {
+            "format": ckpt.CHECKPOINT_FORMAT, "version": ckpt.VERSION,
+            "settings": self.cfg.settings, "preset": self.preset.to_dict(), "seed": self.cfg.seed,
+            "n_obs": self.n_obs,
+            "loss": self.sac.loss.state_dict(),
+            "optim_actor": self.sac.optim_actor.state_dict(),
+            "optim_critic": self.sac.optim_critic.state_dict(),
+            "optim_alpha": self.sac.optim_alpha.state_dict(),
+            "curriculum": self.curriculum.state_dict(), "schedule": self.schedule.state_dict(),
+            "counters": {"steps": self.steps, "updates": self.updates, "episodes": self.episodes,
+                         "wall_seconds": self.wall_seconds(), "time_update_s": self.time_update_s,
+                         "time_validation_s": self.time_validation_s, "time_collect_s": self._time_collect()},
+            "validations": self.validations, "deployed": self.deployed, "best": self.best,
+            "current_actor": self._record("checkpoint_current", self.steps, None, self.curriculum.complete),
+            "rng": ckpt.rng_state(),
+            "buffer": bool(self.cfg.save_buffer),
+        }
+        if self.cfg.save_buffer:
+            ckpt.save_buffer_atomic(self.rb, self.out / "buffer")
+        ckpt.atomic_torch_save(data, self.out / ckpt.CHECKPOINT_NAME)
+        ckpt.atomic_torch_save(self._deployed_for_export(), self.out / ckpt.DEPLOYED_NAME)
+        self.last_checkpoint_steps = self.steps
+        self.write_summary("running")
+
+    def _time_collect(self) -> float:
+        return getattr(self, "_time_collect_before", 0.0) + (self.collection.wait_s if getattr(self, "collection", None) else 0.0)
+
+    def summary(self, status: str) -> dict:
+        session_wall = max(1e-9, time.perf_counter() - self._t_start)
+        dep = self._deployed_for_export() if hasattr(self, "sac") else None
+        return {
+            "status": status, "settings": self.cfg.settings, "preset": self.preset.name, "seed": self.cfg.seed,
+            "steps": self.steps, "updates": self.updates, "episodes": self.episodes,
+            "curriculum_part": self.curriculum.part, "curriculum_complete": self.curriculum.complete,
+            "steps_to_curriculum_end": self.curriculum.state.steps_to_end,
+            "curriculum_advances": self.curriculum.state.advances,
+            "wall_seconds": round(self.wall_seconds(), 3),
+            "env_steps_per_s": round(self._session_steps / session_wall, 3),
+            "updates_per_s": round(self._session_updates / session_wall, 3),
+            "profile_seconds": {"waiting_for_env": round(self._time_collect(), 3),
+                                "updates": round(self.time_update_s, 3),
+                                "validation": round(self.time_validation_s, 3)},
+            "last_checkpoint_steps": self.last_checkpoint_steps,
+            "deployed": None if dep is None else {k: dep[k] for k in ("deployed_kind", "steps", "validation_error",
+                                                                       "curriculum_complete")},
+            "validations": self.validations,
+        }
+
+    def write_summary(self, status: str) -> dict:
+        s = self.summary(status)
+        ckpt.atomic_write_text(json.dumps(s, indent=1), self.out / "summary.json")
+        return s
+
+    # -- validation -----------------------------------------------------------------------------
+    def validate(self) -> list[float]:
+        """10 rides of 30 s from fresh random resets with the deterministic actor; errors e_i."""
+        cfg = self.cfg
+        t0 = time.perf_counter()
+        self.det.net.load_state_dict(self.sac.actor_net.state_dict())
+        policy = TensorDictModule(self.det, in_keys=["observation"], out_keys=["action"])
+        self.val_env.set_reset_ranges(self.curriculum.ranges(self.steps))
+        errors = []
+        with torch.no_grad():
+            for _ in range(cfg.val_rides):
+                roll = self.val_env.rollout(cfg.val_ride_steps, policy=policy, break_when_any_done=True)
+                failed = bool(roll["next", "terminated"].any())
+                dist = roll["next", cfg.distance_key].reshape(-1).numpy()
+                errors.append(ride_error(dist, failed, cfg.eta_y))
+        self.time_validation_s += time.perf_counter() - t0
+        return errors
+
+    def _do_validation(self) -> None:
+        errors = self.validate()
+        success = validation_success(errors, self.cfg.eta_e)
+        part = self.curriculum.part
+        event = self.curriculum.on_validation(self.steps, success)
+        self.schedule.validated(self.steps)
+        mean_e = float(np.mean(errors))
+        self.validations.append({"step": self.steps, "part": part, "errors": [round(e, 5) for e in errors],
+                                 "mean_error": round(mean_e, 5), "success": success, "event": event})
+        if success and self.curriculum.complete:
+            self.deployed = self._record("curriculum_complete", self.steps, mean_e, True)
+        if not self.curriculum.complete and (self.best is None or mean_e <= self.best["validation_error"]):
+            self.best = self._record("best_validation_curriculum_incomplete", self.steps, mean_e, False)
+        self._log({"validation/mean_error": mean_e, "validation/successes": sum(e <= self.cfg.eta_e for e in errors),
+                   "curriculum/part": self.curriculum.part})
+        self._last_val = mean_e
+
+    # -- learning -------------------------------------------------------------------------------
+    def _update(self) -> None:
+        s = self.sac
+        sample = self.rb.sample()
+        out = s.loss(sample)
+        total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
+        if not torch.isfinite(total):
+            raise _NaNLoss(f"non-finite loss at step {self.steps}, update {self.updates}: "
+                           f"actor {float(out['loss_actor'])}, qvalue {float(out['loss_qvalue'])}, "
+                           f"alpha {float(out['loss_alpha'])}")
+        for o in (s.optim_actor, s.optim_critic, s.optim_alpha):
+            o.zero_grad(set_to_none=True)
+        total.backward()
+        for o in (s.optim_actor, s.optim_critic, s.optim_alpha):
+            o.step()
+        s.target_updater.step()
+        self.updates += 1
+        self._session_updates += 1
+        self._loss_acc.append(tuple(float(out[k].detach()) for k in ("loss_actor", "loss_qvalue", "loss_alpha",
+                                                                        "alpha")))
+
+    def _episode_stats(self, batch: TensorDict) -> None:
+        w = self.preset.workers
+        r = batch["next", "reward"].reshape(w, -1).numpy()
+        d = batch["next", "done"].reshape(w, -1).numpy()
+        for i in range(w):
+            for t in range(r.shape[1]):
+                self._ep_reward[i] += r[i, t]
+                self._ep_len[i] += 1
+                if d[i, t]:
+                    self._ep_done_rewards.append(float(self._ep_reward[i]))
+                    self._ep_done_lens.append(int(self._ep_len[i]))
+                    self._ep_reward[i], self._ep_len[i] = 0.0, 0
+                    self.episodes += 1
+
+    def _learning_allowed(self) -> bool:
+        need = self.preset.batch_size if self._resume_data is not None else max(
+            self.preset.batch_size, self.preset.init_random_frames)
+        return len(self.rb) >= need
+
+    # -- the loop -------------------------------------------------------------------------------
+    def run(self) -> TrainResult:
+        from tqdm import tqdm
+
+        self._t_start = time.perf_counter()
+        self._setup()
+        cfg, p = self.cfg, self.preset
+        self._last_val = self.validations[-1]["mean_error"] if self.validations else None
+        random_frames = 0 if self.steps > 0 else p.init_random_frames
+        seed_base = (cfg.seed * 100_003 + self.steps) % (2**31 - p.workers)
+        self.collection = _Collection(cfg, self.sac.actor_net, self.n_obs, seed_base, random_frames)
+        self._loss_acc: list[tuple] = []
+        credit = 0.0
+        next_ckpt = (self.steps // cfg.checkpoint_every + 1) * cfg.checkpoint_every
+        next_log = self.steps + cfg.log_every
+        last_log_t, last_log_steps, last_log_updates = time.perf_counter(), self.steps, self.updates
+        bar = tqdm(total=cfg.total_steps, initial=self.steps, disable=not cfg.progress, unit="step",
+                   dynamic_ncols=True, mininterval=1.0, desc=f"{cfg.settings} s{cfg.seed}")
+        status, code = "done", EXIT_OK
+        ranges_key = self.curriculum.ranges_key(self.steps)
+        try:
+            if self.steps < cfg.total_steps:
+                self.collection.start(self.sac.actor, self.curriculum.ranges(self.steps))
+            while self.steps < cfg.total_steps:
+                batch = self.collection.next_batch()
+                n = batch.numel()
+                self.steps += n
+                self._session_steps += n
+                bar.update(n)
+                self.rb.extend(batch.reshape(-1))
+                self._episode_stats(batch)
+                self.schedule.observe(batch["next", "terminated"].reshape(p.workers, -1).numpy())
+                if self._learning_allowed():
+                    credit += n * p.utd
+                    t0 = time.perf_counter()
+                    while credit >= 1.0:
+                        self._update()
+                        credit -= 1.0
+                    self.time_update_s += time.perf_counter() - t0
+                    self.collection.sync_weights()
+                key = self.curriculum.ranges_key(self.steps)
+                if key != ranges_key:
+                    ranges_key = key
+                    self.collection.set_ranges(self.curriculum.ranges(self.steps))
+                if self.schedule.due(self.steps, self.curriculum.widening(self.steps)):
+                    self._do_validation()
+                    key = self.curriculum.ranges_key(self.steps)
+                    if key != ranges_key:
+                        ranges_key = key
+                        self.collection.set_ranges(self.curriculum.ranges(self.steps))
+                for cb in self.callbacks:
+                    cb(self)
+                if self.steps >= next_log:
+                    now = time.perf_counter()
+                    dt = max(1e-9, now - last_log_t)
+                    vals = {"env_steps_per_s": (self.steps - last_log_steps) / dt,
+                            "updates_per_s": (self.updates - last_log_updates) / dt,
+                            "curriculum/part": self.curriculum.part,
+                            "buffer_size": len(self.rb)}
+                    if self._ep_done_rewards:
+                        vals["episode/reward"] = float(np.mean(self._ep_done_rewards))
+                        vals["episode/length"] = float(np.mean(self._ep_done_lens))
+                        self._ep_done_rewards, self._ep_done_lens = [], []
+                    vals["reward/mean_step"] = float(batch["next", "reward"].mean())
+                    if self._loss_acc:
+                        a = np.mean(np.asarray(self._loss_acc), axis=0)
+                        vals.update({"loss/actor": a[0], "loss/qvalue": a[1], "loss/alpha": a[2], "alpha": a[3]})
+                        self._loss_acc = []
+                    self._log(vals)
+                    last_log_t, last_log_steps, last_log_updates = now, self.steps, self.updates
+                    next_log = self.steps + cfg.log_every
+                    bar.set_postfix(part=self.curriculum.part, val_e=self._last_val,
+                                    sps=round(vals["env_steps_per_s"]), ups=round(vals["updates_per_s"]),
+                                    refresh=False)
+                if self.steps >= next_ckpt:
+                    self.save_checkpoint()
+                    next_ckpt = (self.steps // cfg.checkpoint_every + 1) * cfg.checkpoint_every
+            self.save_checkpoint()
+        except KeyboardInterrupt:
+            status = "interrupted"
+            bar.write(f"interrupted at step {self.steps}: writing a checkpoint to {self.out}")
+            self.save_checkpoint()
+        except _NaNLoss as exc:
+            status, code = "nan_loss", EXIT_NAN
+            bar.write(f"stopping: {exc}. The last good checkpoint (step {self.last_checkpoint_steps}) "
+                      f"in {self.out} was kept.")
+        finally:
+            bar.close()
+            self.collection.close()
+            try:
+                self.val_env.close()
+            except Exception:
+                pass
+        if status != "nan_loss" and cfg.export:
+            self._export()
+        summary = self.write_summary(status)
+        return TrainResult(status, code, summary)
+
+    def _export(self) -> None:
+        try:
+            from whipple_rl.explain.export import export_policy
+        except ImportError:
+            return
+        rec = self._deployed_for_export()
+        module = deterministic_actor(rec["n_obs"], tuple(rec["hidden"]), rec["net_state"], rec["limit"])
+        meta = {k: v for k, v in rec.items() if k not in ("net_state", "format", "version")}
+        meta["training_steps"] = self.steps
+        try:
+            export_policy(module, self.cfg.settings, self.out / "policy.pt", meta)
+        except Exception as exc:  # export problems must not lose the run
+            print(f"warning: export of policy.pt failed: {exc}")
+
+
+def train(cfg: TrainConfig, callbacks: list[Callable[[Trainer], None]] | None = None) -> TrainResult:
+    """Run (or resume) one training run; returns its status, exit code and summary."""
+    return Trainer(cfg, callbacks).run()
