@@ -22,9 +22,12 @@ import numpy as np
 
 from whipple_rl.control.models import DEFAULT_MODELS_PATH, N_STATE, LinearModels
 
-#: the shipped speed grid (m/s): the paper's range 2..7 m/s in 0.25 steps, with a 0.5 m/s margin
-#: each side, because the speed of the unpowered bicycle drifts a little during a ride
-DEFAULT_SPEEDS = tuple(np.round(np.arange(1.5, 7.5 + 1e-9, 0.25), 2))
+#: the shipped speed grid (m/s): 0.25 m/s steps over 1..11 m/s. It covers the paper's range 2..7 m/s
+#: and the evaluation's (0, 10] m/s down to 1 m/s, with a margin above, because the speed the
+#: controller observes, rF * theta_F_rate, drifts during a ride: the unpowered bicycle speeds up
+#: when it leans into a turn (its centre of mass drops) and the front wheel runs outside the rear
+#: wheel in a turn (7 m/s on R = 8 m arcs: up to about 7.7 m/s observed)
+DEFAULT_SPEEDS = tuple(np.round(np.arange(1.0, 11.0 + 1e-9, 0.25), 2))
 #: indices in the minimal coordinates q (contracts) of the lateral state entries
 Q_LATERAL = (1, 2, 3, 4, 7, 8)  # y_P, yaw, roll, steer, roll_rate, steer_rate
 #: finite-difference steps per lateral state entry (m, rad, rad, rad, rad/s, rad/s) and for u (rad)

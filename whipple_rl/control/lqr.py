@@ -77,16 +77,20 @@ def steady_turn(A: np.ndarray, B: np.ndarray, speed: float, dt: float) -> tuple[
 class LQRWeights:
     """Diagonal LQR weights on x = [y, yaw, roll, steer, roll_rate, steer_rate] and on u = delta_set.
 
-    Defaults (Bryson-like, 1 / acceptable deviation^2, then tuned on rides):
-    y 1/(0.3 m)^2: path error is what is scored, but a stiff position loop on a non-minimum-phase
-    plant makes large counter-steer transients; yaw 1/(0.2 rad)^2 damps the path loop;
-    roll 1/(0.1 rad)^2 and roll_rate 1/(0.5 rad/s)^2 keep the bicycle upright (the weave is
-    unstable below 4.3 m/s); steer and steer_rate small (the drive damps itself);
-    u 1/(0.3 rad)^2 keeps set angles well inside +-70 deg and the loop slow compared with the
-    50 ms sampling.
+    Bryson's rule (weight = 1 / acceptable deviation^2), the path offset then tuned on rides with
+    the Exudyn bicycle (docs/baseline.md):
+
+    - y 1/(0.03 m)^2: the path distance is the score, so a 3 cm offset costs as much as a 0.3 rad
+      set angle. Rides along R = 8 m arcs and 8 m lane changes: 1/(0.3 m)^2 gave 4x the mean
+      distance at 7 m/s; 1/(0.01 m)^2 slightly more overshoot after curvature steps.
+    - yaw 1/(0.2 rad)^2: damps the path loop; the heading error comes from the preview fit.
+    - roll 1/(0.1 rad)^2, roll_rate 1/(0.5 rad/s)^2: keep the lean near the steady-turn lean;
+      the weave is unstable below 4.3 m/s and the drive makes it unstable at all speeds.
+    - steer 1/(0.5 rad)^2, steer_rate 1/(3 rad/s)^2: small, the PD drive damps the steering.
+    - u 1/(0.3 rad)^2: keeps set angles well inside +-70 deg and the loop slow against 50 ms sampling.
     """
 
-    y: float = 1.0 / 0.3 ** 2
+    y: float = 1.0 / 0.03 ** 2
     yaw: float = 1.0 / 0.2 ** 2
     roll: float = 1.0 / 0.1 ** 2
     steer: float = 1.0 / 0.5 ** 2
