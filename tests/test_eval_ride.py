@@ -1,0 +1,69 @@
+"""Rides with hand-written policies and the LQR baseline on short paths (a few hundred control steps)."""
+import math
+
+import numpy as np
+import pytest
+
+from whipple_rl.evaluation.rides import ride
+from whipple_rl.evaluation.simple_policy import ConstantSteerPolicy, SteerIntoLeanPolicy
+from whipple_rl.paths import Arc, Line, Path
+
+
+@pytest.fixture(scope="module")
+def straight():
+    return Path([Line(40.0)])
+
+
+def test_hands_off_in_the_self_stable_range_stays_on_a_straight_path(straight):
+    r = ride(ConstantSteerPolicy(0.0), straight, 5.0)
+    assert not r.failed and r.failure_reason == "" and r.completed
+    # rode to the end of the open path: P_P0 reached s = 40 m in about 40 m / 5 m/s
+    assert r.s[-1] == pytest.approx(40.0, abs=0.3)
+    assert r.t[-1] == pytest.approx(8.0, abs=0.2)
+    assert r.steps == len(r.t) - 1 and r.q.shape == (len(r.t), 10) and r.P.shape == (len(r.t), 2)
+    assert r.max_distance < 1e-3          # the reference configuration starts on the path, upright
+    np.testing.assert_allclose(r.speed, np.hypot(*np.diff(r.P[[0, -1]], axis=0)[0]) / r.t[-1], rtol=0.02)
+
+
+def test_distances_are_the_lateral_offsets_on_a_straight_path(straight):
+    """On the line y = 0 the distance t0 = d(P, P_P0) is |y_P|; mean/max are over all samples."""
+    policy = SteerIntoLeanPolicy(k_path=0.0)   # keeps upright, ignores the path: it drifts sideways
+    r = ride(policy, straight, 6.0, duration=4.0)
+    assert not r.failed and r.completed and r.steps == 80
+    np.testing.assert_allclose(r.t0, np.abs(r.P[:, 1]), atol=1e-4)
+    assert r.mean_distance == pytest.approx(float(np.mean(r.t0)))
+    assert r.max_distance == pytest.approx(float(np.max(r.t0)))
+    assert np.isnan(r.action[-1]) and np.all(np.isfinite(r.action[:-1]))
+
+
+def test_steering_hard_fails_with_the_right_reason(straight):
+    r = ride(ConstantSteerPolicy(0.6), straight, 4.0)
+    assert r.failed and not r.completed
+    roll_out = abs(r.roll[-1]) > math.radians(45.0)
+    far = r.t0[-1] > 3.5
+    assert r.failure_reason == ("roll" if roll_out else "distance" if far else "solver")
+    assert roll_out or far
+    assert r.t[-1] < 8.0
+
+
+def test_lqr_goes_once_around_a_closed_path():
+    circle = Path([Arc(12.0, 2 * math.pi)])
+    assert circle.closed
+    r = ride("lqr", circle, 6.0)
+    assert not r.failed and r.completed
+    assert r.s[-1] == pytest.approx(circle.length, abs=0.5)      # unwrapped over the start
+    assert r.t[-1] == pytest.approx(circle.length / 6.0, rel=0.05)
+    assert r.max_distance < 1.0 and r.mean_distance < 0.5
+
+
+def test_bad_input(straight):
+    p = ConstantSteerPolicy(0.0)
+    for bad in (0.0, -1.0, 10.5, float("nan"), "fast"):
+        with pytest.raises(ValueError, match="speed"):
+            ride(p, straight, bad)
+    with pytest.raises(ValueError, match="duration"):
+        ride(p, straight, 4.0, duration=-1.0)
+    with pytest.raises(ValueError, match="path"):
+        ride(p, "nowhere", 4.0)
+    with pytest.raises(ValueError, match="alt1"):
+        ride(p, straight, 4.0, settings="alt1")   # prop layout (16) vs alt1 layout (15)
