@@ -1,0 +1,369 @@
+"""``WhippleBicycleEnv``: the Exudyn Whipple bicycle riding along a path, as a TorchRL ``EnvBase``.
+
+One env = one bicycle simulation (built once) + one path (a python object, ``env.path``). The base env
+computes the path-relative quantities every transform needs (arc length and distance of the nearest
+path points to both contact points); the settings-dependent parts (q', preview, reward, observation
+vector) are TorchRL transforms (``whipple_rl.transforms``), composed by ``make_env``.
+
+Termination (|roll| > eta_roll, d(P, P_P0) > eta_y, solver failure) and the paper's episode windows
+live in the base env, because they decide when the env resets.
+"""
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from .ranges import ResetRanges
+
+ETA_Y = 3.5                 #: distance threshold eta_y, m
+ETA_ROLL = math.pi / 4.0    #: roll threshold eta_roll (45 deg), rad
+N_MAX = 1200                #: steps of a full paper episode window (60 s)
+N_MIN = 800                 #: a failure ends the paper episode window only after this many steps
+STEER_LIMIT = math.radians(70.0)
+PATH_CHUNK_STEPS = 400      #: a random path (and each extension) covers this many steps of riding
+PATH_CHUNK_MIN = 60.0       #: m, shortest random path / extension
+PATH_EXTEND_MARGIN = 30.0   #: m, extend when the rider is this close to the end (+ the preview)
+
+FLOAT_KEYS = (("q", 10), ("rear_contact", 2), ("front_contact", 2), ("speed", 1), ("path_s", 1),
+              ("path_s_front", 1), ("t0_rear", 1), ("t0_front", 1), ("time", 1))
+INT_KEYS = ("ride_step", "window_step", "full_windows", "clip_count")
+BOOL_KEYS = ("window_end", "window_full", "solver_failed", "action_clipped")
+
+_UNSET = object()
+
+
+def _float_layout():
+    """Offsets of the float observation entries in one flat float32 buffer."""
+    out, i = {}, 0
+    for key, n in FLOAT_KEYS:
+        out[key] = (i, i + n)
+        i += n
+    return out, i
+
+
+_FLOAT_SLICES, _N_FLOAT = _float_layout()
+_FLOAT_KEYS = tuple(k for k, _ in FLOAT_KEYS)
+_FLOAT_SIZES = tuple(n for _, n in FLOAT_KEYS)
+_INT_BOOL_KEYS = INT_KEYS + BOOL_KEYS + ("terminated", "truncated", "done")
+
+
+def _check_initial_state(initial_state):
+    if isinstance(initial_state, str):
+        if initial_state not in ("random", "reference"):
+            raise ValueError(f"initial_state must be 'random', 'reference' or an array (10,), "
+                             f"got {initial_state!r}")
+        return initial_state
+    q = np.asarray(initial_state, dtype=float)
+    if q.shape != (10,) or not np.all(np.isfinite(q)):
+        raise ValueError(f"initial_state as an array must be finite with shape (10,), got shape {q.shape}")
+    return q.copy()
+
+
+def _check_max_steps(max_episode_steps):
+    if max_episode_steps is None or max_episode_steps == math.inf:
+        return max_episode_steps
+    if isinstance(max_episode_steps, bool) or int(max_episode_steps) != max_episode_steps or max_episode_steps < 1:
+        raise ValueError(f"max_episode_steps must be None, a positive int or math.inf, got {max_episode_steps!r}")
+    return int(max_episode_steps)
+
+
+def _check_speed(speed):
+    if speed is None:
+        return None
+    speed = float(speed)
+    if not (math.isfinite(speed) and speed > 0):
+        raise ValueError(f"speed must be a positive finite number in m/s, got {speed!r}")
+    return speed
+
+
+class WhippleBicycleEnv(EnvBase):
+    """The Whipple benchmark bicycle (Exudyn) on a path, steered by its steering set angle.
+
+    Args:
+        params: ``BicycleParameters`` (default: the benchmark bicycle).
+        config: ``SimulationConfig`` (default: 0.005 s steps, 10 per control step of 0.05 s).
+        ranges: ``ResetRanges`` the reset draws from (default: curriculum part 1).
+        path: a ``whipple_rl.paths.Path`` to ride on every reset (the bicycle starts at its start), or
+            None for a fresh random path per reset.
+        speed: fixed forward velocity (m/s), or None to draw it from ``ranges.speed``.
+        initial_state: "random" (Table 4), "reference" (upright, straight ahead, wheel angles and rates
+            zero) or a q array (10,).
+        max_episode_steps: None (the paper's rule: truncate after the ride covered two whole n_max
+            windows), a positive int (truncate after that many steps), or math.inf (never truncate).
+        eta_y, eta_roll: termination thresholds (m, rad) on d(P, P_P0) and |roll|.
+        n_max, n_min: the paper's episode-window lengths (steps).
+        seed: seed of the env's numpy generator (also settable with ``set_seed``).
+
+    Observation keys (float32 unless noted, see docs/environment.md): q (10,), rear_contact (2,),
+    front_contact (2,), speed, path_s, path_s_front, t0_rear, t0_front, time (1,); int64 (1,):
+    ride_step, window_step, full_windows, clip_count; bool (1,): window_end, window_full,
+    solver_failed, action_clipped. Action: "action" (1,) steering set angle in rad, [-70, 70] deg.
+    The base reward is the linear path reward of the rear contact point (the ``prop`` reward);
+    ``PathFollowingReward`` replaces it per settings.
+    """
+
+    batch_locked = True
+
+    def __init__(self, params=None, config=None, ranges: Optional[ResetRanges] = None, path=None,
+                 speed: Optional[float] = None, initial_state="random", max_episode_steps=None,
+                 eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL, n_max: int = N_MAX, n_min: int = N_MIN,
+                 seed: Optional[int] = None, device=None):
+        from ..bicycle import BicycleParameters, BicycleSimulation, SimulationConfig, STEER_SET_LIMIT
+
+        super().__init__(device=device, batch_size=torch.Size([]))
+        if not (eta_y > 0 and eta_roll > 0):
+            raise ValueError(f"eta_y and eta_roll must be > 0, got {eta_y!r}, {eta_roll!r}")
+        if not (isinstance(n_max, int) and isinstance(n_min, int) and 1 <= n_min <= n_max):
+            raise ValueError(f"n_min and n_max must be ints with 1 <= n_min <= n_max, got {n_min!r}, {n_max!r}")
+        if ranges is not None and not isinstance(ranges, ResetRanges):
+            raise ValueError(f"ranges must be a ResetRanges, got {type(ranges).__name__}")
+        self.params = params if params is not None else BicycleParameters()
+        self.config = config if config is not None else SimulationConfig()
+        self.sim = BicycleSimulation(self.params, self.config)
+        self.steer_limit = float(STEER_SET_LIMIT)
+        self.eta_y = float(eta_y)
+        self.eta_roll = float(eta_roll)
+        self.n_max = n_max
+        self.n_min = n_min
+        self.ranges = ranges if ranges is not None else ResetRanges.for_part(1)
+        self._path_option = path
+        self._speed_option = _check_speed(speed)
+        self._initial_state = _check_initial_state(initial_state)
+        self._max_episode_steps = _check_max_steps(max_episode_steps)
+        self._rng = np.random.default_rng(seed)
+        self.path = path
+        self._random_path = path is None
+        self._path_ranges = self.ranges.path
+        self._make_specs()
+        # ride state
+        self._s = 0.0
+        self._s_front = 0.0
+        self._ride_step = 0
+        self._window_step = 0
+        self._full_windows = 0
+        self._last_float = np.zeros(_N_FLOAT, dtype=np.float32)
+        self._reset_count = 0
+
+    # ------------------------------------------------------------------ specs
+    def _make_specs(self) -> None:
+        obs = {key: Unbounded(shape=(n,), dtype=torch.float32) for key, n in FLOAT_KEYS}
+        obs.update({key: Unbounded(shape=(1,), dtype=torch.int64) for key in INT_KEYS})
+        obs.update({key: Categorical(2, shape=(1,), dtype=torch.bool) for key in BOOL_KEYS})
+        self.observation_spec = Composite(obs, shape=())
+        self.action_spec = Bounded(low=-self.steer_limit, high=self.steer_limit, shape=(1,),
+                                   dtype=torch.float32)
+        self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32)
+        self.full_done_spec = Composite(
+            done=Categorical(2, shape=(1,), dtype=torch.bool),
+            terminated=Categorical(2, shape=(1,), dtype=torch.bool),
+            truncated=Categorical(2, shape=(1,), dtype=torch.bool),
+            shape=())
+
+    # ------------------------------------------------------------------ control
+    def set_reset_ranges(self, ranges: ResetRanges) -> None:
+        """Use ``ranges`` from the next reset on (curriculum control). Through a ParallelEnv,
+        ``penv.set_reset_ranges(r)`` calls this on every worker."""
+        if not isinstance(ranges, ResetRanges):
+            raise ValueError(f"ranges must be a ResetRanges, got {type(ranges).__name__}")
+        self.ranges = ranges
+
+    def get_reset_ranges(self) -> ResetRanges:
+        """The ranges the next reset draws from."""
+        return self.ranges
+
+    def set_reset_options(self, path=_UNSET, speed=_UNSET, initial_state=_UNSET,
+                          max_episode_steps=_UNSET) -> None:
+        """Change the reset options (see the class docstring) for all following resets; an argument
+        left out keeps its value. ``path=None`` goes back to random paths, ``speed=None`` to the ranges."""
+        if speed is not _UNSET:
+            self._speed_option = _check_speed(speed)
+        if initial_state is not _UNSET:
+            self._initial_state = _check_initial_state(initial_state)
+        if max_episode_steps is not _UNSET:
+            self._max_episode_steps = _check_max_steps(max_episode_steps)
+        if path is not _UNSET:
+            if path is not None and not hasattr(path, "project"):
+                raise ValueError(f"path must be a whipple_rl.paths.Path or None, got {type(path).__name__}")
+            self._path_option = path
+
+    def get_reset_options(self) -> dict:
+        """The current reset options."""
+        return dict(path=self._path_option, speed=self._speed_option, initial_state=self._initial_state,
+                    max_episode_steps=self._max_episode_steps)
+
+    def reset_windows(self) -> None:
+        """Restart the paper's episode-window clock (window_step = 0) at the next step."""
+        self._window_step = 0
+        self._full_windows = 0
+
+    @property
+    def counters(self) -> dict:
+        """Current ride and window counters (python ints)."""
+        return dict(ride_step=self._ride_step, window_step=self._window_step,
+                    full_windows=self._full_windows, clip_count=int(self.sim.clip_count),
+                    resets=self._reset_count)
+
+    # ------------------------------------------------------------------ EnvBase API
+    def _set_seed(self, seed: Optional[int]) -> None:
+        self._rng = np.random.default_rng(seed)
+
+    def _initial_q(self) -> tuple[np.ndarray, object]:
+        """Draw q0 (10,) and the path for a new ride."""
+        from ..bicycle import minimal_state
+        from ..paths import random_path
+
+        rng, r = self._rng, self.ranges
+        speed = self._speed_option if self._speed_option is not None else float(rng.uniform(*r.speed))
+        path = self._path_option
+        init = self._initial_state
+        if isinstance(init, np.ndarray):
+            q0 = init.copy()
+        else:
+            if path is not None:
+                x, y = (float(v) for v in path.position(0.0))
+                heading = float(path.heading(0.0))
+                # the path's start tangent lies within yaw +- 5 deg <=> yaw within heading +- 5 deg
+                yaw = heading if init == "reference" else heading + float(rng.uniform(-1, 1)) * r.path_heading_offset
+            elif init == "reference":
+                x = y = yaw = 0.0
+            else:
+                x, y = (float(v) for v in rng.uniform(*r.position, size=2))
+                yaw = float(rng.uniform(*r.yaw))
+            if init == "reference":
+                q0 = minimal_state(speed=speed, x_P=x, y_P=y, yaw=yaw)
+            else:
+                q0 = minimal_state(speed=speed, x_P=x, y_P=y, yaw=yaw,
+                                   roll=float(rng.uniform(*r.roll)), steer=float(rng.uniform(*r.steer)),
+                                   theta_R=float(rng.uniform(*r.wheel_angle)),
+                                   theta_F=float(rng.uniform(*r.wheel_angle)),
+                                   roll_rate=float(rng.uniform(*r.roll_rate)),
+                                   steer_rate=float(rng.uniform(*r.steer_rate)))
+        if path is None:
+            path = random_path(rng, ranges=r.path, start=(float(q0[0]), float(q0[1])), heading=float(q0[2]),
+                               min_length=self._chunk_length(float(q0[9]) * self.params.r_F),
+                               heading_tolerance=r.path_heading_offset)
+        return np.asarray(q0, dtype=float), path
+
+    def _chunk_length(self, speed: float) -> float:
+        """Length (m) of a random path at reset and of each extension: PATH_CHUNK_STEPS of riding."""
+        return max(PATH_CHUNK_MIN, abs(speed) * self.config.control_period * PATH_CHUNK_STEPS)
+
+    def _maybe_extend_path(self, speed: float) -> None:
+        """Extend a random path before the rider nears its end (same element statistics).
+
+        Random paths are drawn short at reset and grown during the ride, so resets stay cheap and
+        rides of any length see a path of the paper's family. The continuation is a fresh
+        ``random_path`` whose first element (drawn with the no-arc-first rule) is dropped, so the
+        appended elements follow the paper's 40/40/20 mix exactly.
+        """
+        path = self.path
+        if path.length - self._s > PATH_EXTEND_MARGIN + 4.0 * abs(speed) * 0.4:
+            return
+        from ..paths import Path, random_path
+
+        chunk = random_path(self._rng, ranges=self._path_ranges, start=(0.0, 0.0), heading=0.0,
+                            min_length=self._chunk_length(speed), heading_tolerance=0.0)
+        self.path = Path.from_elements(path.elements + tuple(chunk.elements[1:]), start=path.start,
+                                       heading=path.start_heading, closed=False)
+
+    def _reset(self, tensordict: Optional[TensorDictBase] = None, **kwargs) -> TensorDictBase:
+        q0, path = self._initial_q()
+        self.sim.reset(q0)
+        self.path = path
+        self._random_path = self._path_option is None
+        self._path_ranges = self.ranges.path
+        self._reset_count += 1
+        self._ride_step = 0
+        self._full_windows = 0
+        P = np.asarray(self.sim.rear_contact, dtype=float)
+        Q = np.asarray(self.sim.front_contact, dtype=float)
+        self._s = float(path.project(P))
+        self._s_front = float(path.project(Q))
+        return self._output(np.asarray(self.sim.q, dtype=float), P, Q, float(self.sim.speed),
+                            float(self.sim.time), *self._distances(P, Q), reward=None, terminated=False, truncated=False,
+                            window_end=False, window_full=False, solver_failed=False, clipped=False)
+
+    def _distances(self, P, Q) -> tuple[float, float]:
+        """d(P, P_P0) and d(Q, P_Q0) in m for the current arc lengths."""
+        path = self.path
+        dP = P - np.asarray(path.position(self._s), dtype=float)
+        dQ = Q - np.asarray(path.position(self._s_front), dtype=float)
+        return math.hypot(dP[0], dP[1]), math.hypot(dQ[0], dQ[1])
+
+    def _output(self, q, P, Q, speed, time, t0_rear, t0_front, reward, terminated, truncated, window_end,
+                window_full, solver_failed, clipped) -> TensorDictBase:
+        f = np.empty(_N_FLOAT, dtype=np.float32)
+        f[0:10] = q
+        f[10:12] = P
+        f[12:14] = Q
+        f[14] = speed
+        f[15] = self._s
+        f[16] = self._s_front
+        f[17] = t0_rear
+        f[18] = t0_front
+        f[19] = time
+        self._last_float = f
+        ints = torch.tensor([self._ride_step, self._window_step, self._full_windows, int(self.sim.clip_count)],
+                            dtype=torch.int64).split(1)
+        bools = torch.tensor([window_end, window_full, solver_failed, clipped, terminated, truncated,
+                              terminated or truncated], dtype=torch.bool).split(1)
+        source = dict(zip(_FLOAT_KEYS, torch.from_numpy(f).split(_FLOAT_SIZES)))
+        source.update(zip(_INT_BOOL_KEYS, ints + bools))
+        if reward is not None:  # None on reset (no reward there)
+            if math.isnan(reward):
+                reward = min(1.0, max(0.0, (self.eta_y - t0_rear) / self.eta_y))
+            source["reward"] = torch.tensor([reward], dtype=torch.float32)
+        return TensorDict._new_unsafe(source=source, batch_size=torch.Size([]))
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get("action")
+        if action.shape != (1,):
+            raise ValueError(f"action must have shape (1,) (steering set angle in rad), got shape "
+                             f"{tuple(action.shape)}")
+        steer_set = action.item()
+        if not math.isfinite(steer_set):
+            raise ValueError(f"action must be finite, got {steer_set!r}")
+        res = self.sim.step(steer_set)
+        q = np.asarray(res.q, dtype=float)
+        P = np.asarray(res.rear_contact, dtype=float)
+        Q = np.asarray(res.front_contact, dtype=float)
+        # inf - inf = nan: one finiteness test on a sum covers every entry
+        solver_failed = (not res.ok) or not math.isfinite(float(q.sum()) + float(P.sum()) + float(Q.sum()))
+        self._ride_step += 1
+        self._window_step += 1
+        if solver_failed:
+            # keep the last valid state in the output so no NaN reaches a replay buffer
+            f = self._last_float
+            q, P, Q = f[0:10].astype(float), f[10:12].astype(float), f[12:14].astype(float)
+            speed, time = float(f[14]), float(res.time) if math.isfinite(res.time) else float(f[19])
+        else:
+            speed = float(q[9]) * self.params.r_F
+            if self._random_path:
+                self._maybe_extend_path(speed)
+            path = self.path
+            self._s = float(path.project(P, s_hint=self._s))
+            self._s_front = float(path.project(Q, s_hint=self._s_front))
+            time = float(res.time)
+        # failure thresholds (paper section 4.1): |roll| > eta_roll or d(P, P_P0) > eta_y
+        t0_rear, t0_front = self._distances(P, Q)
+        failed = solver_failed or abs(q[3]) > self.eta_roll or t0_rear > self.eta_y
+        window_full = self._window_step >= self.n_max
+        window_end = window_full or (failed and self._window_step >= self.n_min)
+        if window_full and not failed and self._ride_step >= self._window_step:
+            self._full_windows += 1  # this ride covered the whole window
+        if self._max_episode_steps is None:
+            truncated = (not failed) and self._full_windows >= 2
+        else:
+            truncated = (not failed) and self._ride_step >= self._max_episode_steps
+        out = self._output(q, P, Q, speed, time, t0_rear, t0_front, reward=0.0 if solver_failed else math.nan,
+                           terminated=failed, truncated=truncated, window_end=window_end,
+                           window_full=window_full, solver_failed=solver_failed, clipped=bool(res.clipped))
+        if window_end:
+            self._window_step = 0
+        return out

@@ -1,0 +1,38 @@
+"""``make_env``: the fully transformed env for one of the paper's settings."""
+from __future__ import annotations
+
+from typing import Optional
+
+from torchrl.envs import Compose, TransformedEnv
+
+from ..settings import Settings, get_settings
+from ..transforms import ObservationVector, PathFollowingReward, PathPreview, YawUnitVector
+from .env import ETA_ROLL, ETA_Y, WhippleBicycleEnv
+
+
+def make_transforms(settings: "str | Settings" = "prop", eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL) -> Compose:
+    """The transforms of ``settings``: [YawUnitVector], PathPreview, PathFollowingReward, ObservationVector."""
+    s = get_settings(settings)
+    transforms = []
+    if s.yaw_unit_vector:
+        transforms.append(YawUnitVector("q", "q_prime"))
+    transforms.append(PathPreview(n=4, spacing=s.preview_spacing))
+    transforms.append(PathFollowingReward(distance=s.distance, shape=s.reward_shape, chi1=s.chi1,
+                                          eta_y=eta_y, eta_roll=eta_roll))
+    transforms.append(ObservationVector(["q_prime" if s.yaw_unit_vector else "q", "t_P"], "observation"))
+    return Compose(*transforms)
+
+
+def make_env(settings: "str | Settings" = "prop", seed: Optional[int] = None, path=None,
+             speed: Optional[float] = None, **overrides) -> TransformedEnv:
+    """The Whipple bicycle env with the transforms of ``settings`` ("prop", "alt1" .. "alt5").
+
+    ``path``, ``speed`` and ``overrides`` (initial_state, max_episode_steps, ranges, params, config,
+    eta_y, eta_roll, n_max, n_min, device) go to ``WhippleBicycleEnv``. ``env.settings`` is the Settings.
+    The result's "observation" is the paper's state vector (16 values, 15 for alt1).
+    """
+    s = get_settings(settings)
+    base = WhippleBicycleEnv(path=path, speed=speed, seed=seed, **overrides)
+    env = TransformedEnv(base, make_transforms(s, eta_y=base.eta_y, eta_roll=base.eta_roll))
+    env.settings = s
+    return env

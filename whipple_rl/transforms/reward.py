@@ -1,0 +1,92 @@
+"""The path-following reward rho = chi1 rho_y + (1 - chi1) rho_roll (paper eqs. 4-7)."""
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs.transforms import Transform
+
+from ._common import FLOAT, unbounded
+
+ETA_Y = 3.5                 # distance threshold eta_y, m
+ETA_ROLL = math.pi / 4.0    # roll threshold eta_roll (45 deg), rad
+
+
+def rho_y(t0, shape: str = "linear", eta_y: float = ETA_Y):
+    """Path part of the reward from the distance t0 (m): linear (eta_y - t0)/eta_y clipped to [0, 1]
+    (eq. 5) or Gaussian exp(-0.5 t0^2) (eq. 6). Works on floats and tensors."""
+    if shape == "linear":
+        r = (eta_y - t0) / eta_y
+        return r.clamp(0.0, 1.0) if torch.is_tensor(r) else min(1.0, max(0.0, r))
+    if shape == "gaussian":
+        return torch.exp(-0.5 * t0 * t0) if torch.is_tensor(t0) else math.exp(-0.5 * t0 * t0)
+    raise ValueError(f"shape must be 'linear' or 'gaussian', got {shape!r}")
+
+
+def rho_roll(roll, eta_roll: float = ETA_ROLL):
+    """Roll part of the reward (eq. 7): (eta_roll - |roll|)/eta_roll clipped to [0, 1]."""
+    if torch.is_tensor(roll):
+        return ((eta_roll - roll.abs()) / eta_roll).clamp(0.0, 1.0)
+    return min(1.0, max(0.0, (eta_roll - abs(roll)) / eta_roll))
+
+
+class PathFollowingReward(Transform):
+    """Writes ``reward`` (1,) = chi1 rho_y(t0) + (1 - chi1) rho_roll(roll) and ``t0`` (1,), the distance
+    used (``t0_rear`` = d(P, P_P0) for distance="rear", ``t0_front`` = d(Q, P_Q0) for "front").
+
+    Reads ``t0_rear``/``t0_front`` and ``q`` (roll = q[3]) from the step output; pure torch, so it also
+    recomputes rewards on stored (batched) data via ``forward``. The clipping to [0, 1] only matters
+    for the front distance, which may exceed eta_y before the rear distance terminates the ride.
+    """
+
+    def __init__(self, distance: str = "rear", shape: str = "linear", chi1: float = 1.0,
+                 eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL, roll_index: int = 3):
+        if distance not in ("rear", "front"):
+            raise ValueError(f"distance must be 'rear' or 'front', got {distance!r}")
+        if shape not in ("linear", "gaussian"):
+            raise ValueError(f"shape must be 'linear' or 'gaussian', got {shape!r}")
+        if not 0.0 <= float(chi1) <= 1.0:
+            raise ValueError(f"chi1 must be in [0, 1], got {chi1!r}")
+        if not (eta_y > 0 and eta_roll > 0):
+            raise ValueError(f"eta_y and eta_roll must be > 0, got {eta_y!r}, {eta_roll!r}")
+        self.distance_key = "t0_rear" if distance == "rear" else "t0_front"
+        super().__init__(in_keys=[self.distance_key, "q"], out_keys=["reward", "t0"])
+        self.distance = distance
+        self.shape = shape
+        self.chi1 = float(chi1)
+        self.eta_y = float(eta_y)
+        self.eta_roll = float(eta_roll)
+        self.roll_index = int(roll_index)
+
+    def compute(self, t0, roll):
+        """The reward for distance t0 (m) and roll angle (rad), floats or tensors."""
+        r = self.chi1 * rho_y(t0, self.shape, self.eta_y)
+        if self.chi1 < 1.0:
+            r = r + (1.0 - self.chi1) * rho_roll(roll, self.eta_roll)
+        return r
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        t0 = next_tensordict.get(self.distance_key)
+        q = next_tensordict.get("q")
+        if next_tensordict.batch_dims == 0:  # fast path for one env: python floats, one tensor
+            r = self.compute(t0[0].item(), q[self.roll_index].item())
+            reward = torch.tensor([r], dtype=FLOAT)
+        else:
+            reward = self.compute(t0, q[..., self.roll_index:self.roll_index + 1]).to(FLOAT)
+        next_tensordict.set("reward", reward)
+        next_tensordict.set("t0", t0)
+        return next_tensordict
+
+    forward = _call
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        tensordict_reset.set("t0", tensordict_reset.get(self.distance_key))
+        return tensordict_reset
+
+    def transform_reward_spec(self, reward_spec):
+        return reward_spec  # the base env already declares reward (1,) float32
+
+    def transform_observation_spec(self, observation_spec):
+        observation_spec["t0"] = unbounded(1, FLOAT, like=observation_spec[self.distance_key])
+        return observation_spec
