@@ -47,13 +47,15 @@ def test_steering_hard_fails_with_the_right_reason(straight):
 
 
 def test_lqr_goes_once_around_a_closed_path():
-    circle = Path([Arc(12.0, 2 * math.pi)])
-    assert circle.closed
-    r = ride("lqr", circle, 6.0)
+    stadium = Path([Line(10.0), Arc(10.0, math.pi), Line(10.0), Arc(10.0, math.pi)])
+    assert stadium.closed
+    r = ride("lqr", stadium, 6.0)
     assert not r.failed and r.completed
-    assert r.s[-1] == pytest.approx(circle.length, abs=0.5)      # unwrapped over the start
-    assert r.t[-1] == pytest.approx(circle.length / 6.0, rel=0.05)
-    assert r.max_distance < 1.0 and r.mean_distance < 0.5
+    assert r.s[-1] == pytest.approx(stadium.length, abs=0.5)      # unwrapped over the start
+    assert r.t[-1] == pytest.approx(stadium.length / 6.0, rel=0.05)
+    assert np.all(np.diff(r.s) > 0)
+    assert r.max_distance < 0.5 and r.mean_distance < 0.2
+    assert np.linalg.norm(r.P[-1] - r.P[0]) < 0.8                 # back at the start
 
 
 def test_bad_input(straight):

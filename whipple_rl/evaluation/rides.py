@@ -225,10 +225,22 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
                 break
             if t_now >= max_time:
                 break
-        td = _step_mdp(td)
+        td = nxt   # the next step's input: its observations (step_mdp without the copying)
     rows_act.append(float("nan"))
     wall = _time.perf_counter() - start
-    clip_count = int(td["next"]["clip_count"].item()) - (clip0 or 0) if rows_act else 0
+    clip_count = int(nxt["clip_count"].item()) - (clip0 or 0)
+    if not path.closed and completed:
+        # the last step may carry P past the end of an open path (P_P0 sticks to the end point):
+        # drop samples beyond the end so that the overshoot is not counted as a distance
+        end_xy = np.asarray(path.position(length), dtype=float)
+        tangent = np.array([math.cos(float(path.heading(length))), math.sin(float(path.heading(length)))])
+        while len(rows_t) > 2 and float((rows_P[-1] - end_xy) @ tangent) > 1e-9:
+            for rows in (rows_t, rows_q, rows_t0, rows_s, rows_prev, rows_P, rows_Q, rows_obs):
+                rows.pop()
+            if rows_ode2:
+                rows_ode2.pop()
+            rows_act.pop()
+            rows_act[-1] = float("nan")
 
     t0 = np.array(rows_t0)
     s = np.array(rows_s)
@@ -248,10 +260,3 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
         completed=completed, preview_spacing=_preview_spacing(settings, speed), wall_time_s=wall,
         clipped_actions=max(clip_count, 0), path=path, ode2=np.array(rows_ode2) if record_ode2 else None,
     )
-
-
-def _step_mdp(td):
-    """The next step's input tensordict (observations of ``td["next"]``)."""
-    from torchrl.envs.utils import step_mdp
-
-    return step_mdp(td, keep_other=True)

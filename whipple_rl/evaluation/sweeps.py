@@ -51,11 +51,11 @@ def random_eval_path(seed: int, speed_index: int = 0, repeat: int = 0, duration:
 
     Seeded by (seed, speed_index, repeat); long enough for ``duration`` s at ``max_speed`` plus the preview.
     """
-    from whipple_rl.paths import PathRanges, random_path
+    from whipple_rl.paths import random_path
 
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(speed_index), int(repeat)]))
     min_length = duration * max_speed + 5.0 * max_speed * 0.4 + 10.0
-    return random_path(PathRanges.for_part(4), rng, start=(0.0, 0.0), heading=0.0, min_length=min_length)
+    return random_path(rng, part=4, start=(0.0, 0.0), heading=0.0, min_length=min_length, heading_tolerance=0.0)
 
 
 _POLICY_CACHE: dict[str, Any] = {}

@@ -56,10 +56,23 @@ def shap_ranking(explanation) -> list[dict[str, Any]]:
     return [{"feature": names[i], "mean_abs_shap": float(values[i])} for i in order]
 
 
+def benchmark_segment_range(name: str, path=None) -> tuple[float, float]:
+    """Arc-length range (m) of a named segment of the benchmark path (``BENCHMARK_SEGMENTS``)."""
+    from whipple_rl.paths import BENCHMARK_ELEMENTS, BENCHMARK_SEGMENTS, benchmark_path
+
+    if name not in BENCHMARK_SEGMENTS:
+        raise ValueError(f"unknown benchmark segment {name!r}; valid: {', '.join(BENCHMARK_SEGMENTS)}")
+    path = path if path is not None else benchmark_path()
+    if len(path.elements) != len(BENCHMARK_ELEMENTS):
+        raise ValueError("the path is not the benchmark path")
+    idx = BENCHMARK_SEGMENTS[name]
+    lo = float(path.element_starts[idx[0]])
+    hi = float(path.element_starts[idx[-1]] + path.elements[idx[-1]].arc_length)
+    return lo, hi
+
+
 def slalom_observations(result, path=None) -> tuple[np.ndarray, tuple[float, float]]:
     """Observations of a benchmark ride made while P_P0 is on the slalom; also the slalom's s-range (m)."""
-    from whipple_rl.paths import benchmark_segment_range
-
     lo, hi = benchmark_segment_range("slalom", path if path is not None else result.path)
     s = np.asarray(result.s)
     keep = (s >= lo) & (s <= hi)
@@ -98,7 +111,7 @@ def explain_policy(policy, speed: float = 4.0, out: str | Path | None = None, ma
     ``out`` (a folder) it writes ``shap_beeswarm.png`` and ``shap_ranking.json``
     (``{"ranking": [{"feature", "mean_abs_shap"}, ...], ...}``).
     """
-    from whipple_rl.evaluation.ride import ride
+    from whipple_rl.evaluation.rides import ride
     from whipple_rl.explain.policies import load_policy
     from whipple_rl.paths import benchmark_path
 
