@@ -84,4 +84,4 @@ def deterministic_actor(n_obs: int, hidden: tuple[int, ...], net_state: dict | N
     net = nn.Sequential(_mlp(n_obs, 2, hidden), NormalParamExtractor())
     if net_state is not None:
         net.load_state_dict(net_state)
-    return DeterministicActor(net, limit).eval()
+    return DeterministicActor(net, limit).eval().requires_grad_(False)

@@ -48,7 +48,7 @@ def validation_success(errors: Sequence[float], eta_e: float = ETA_E) -> bool:
     errors = list(errors)
     if not errors:
         raise ValueError("errors must not be empty")
-    return all(e <= eta_e for e in errors)
+    return all(e <= eta_e + 1e-12 for e in errors)  # tolerance: mean of 0.2 m is 0.2000...04
 
 
 def _default_ranges() -> tuple[Callable[[int], Any], Callable[[Any, Any, float], Any]]:

@@ -45,6 +45,7 @@ class StandinEnv(EnvBase):
 
     def __init__(self, n_obs: int = 16, max_steps: int = 1200, seed: int | None = None,
                  eta_y: float = 3.5, nan_after: int | None = None) -> None:
+        """nan_after: rewards become NaN after this many steps of this instance (tests)."""
         super().__init__(batch_size=torch.Size([]))
         self.n_obs, self.max_steps, self.eta_y, self.dt = int(n_obs), int(max_steps), float(eta_y), 0.05
         self.nan_after = nan_after
@@ -60,6 +61,7 @@ class StandinEnv(EnvBase):
         self._rng = np.random.default_rng(seed)
         self._y = self._psi = self._v = 0.0
         self._t = 0
+        self._total_steps = 0
 
     def set_reset_ranges(self, ranges: StandinRanges) -> None:
         """Reset ranges for the following resets."""
@@ -93,10 +95,11 @@ class StandinEnv(EnvBase):
         self._psi += self.dt * self._v * math.tan(steer) / 1.0 + float(self._rng.normal(0.0, 0.01))
         self._y += self.dt * self._v * math.sin(self._psi)
         self._t += 1
+        self._total_steps += 1
         failed = abs(self._y) > self.eta_y
         trunc = (not failed) and self._t >= self.max_steps
         reward = 0.0 if failed else 1.0 - abs(self._y) / self.eta_y
-        if self.nan_after is not None and self.reset_count * 10_000 + self._t > self.nan_after:
+        if self.nan_after is not None and self._total_steps > self.nan_after:
             reward = float("nan")
         td = self._obs()
         td.set("reward", torch.tensor([reward], dtype=torch.float32))
@@ -112,3 +115,21 @@ class StandinEnv(EnvBase):
 def make_standin_env(settings: str = "prop", seed: int | None = None, **kwargs) -> StandinEnv:
     """Factory with the signature of ``whipple_rl.envs.make_env`` (settings is ignored)."""
     return StandinEnv(seed=seed, **kwargs)
+
+
+def standin_config(out_dir, total_steps: int = 2000, **overrides):
+    """A small TrainConfig on the stand-in env (tests, docs): tiny networks, 1 worker, short
+    validation rides, short episodes (max_steps 200, n_max 200)."""
+    from .presets import PRESETS
+    from .trainer import TrainConfig
+
+    preset = overrides.pop("preset", PRESETS["fast"].with_(
+        name="fast", hidden=(16, 16), batch_size=32, init_random_frames=200, workers=1, overlap=False,
+        frames_per_batch=50, buffer_size=20_000, utd=0.25))
+    env_kwargs = overrides.pop("env_kwargs", {"max_steps": 200})
+    base = dict(settings="prop", seed=0, total_steps=total_steps, out_dir=str(out_dir), preset=preset,
+                env_factory=make_standin_env, env_kwargs=env_kwargs, for_part=StandinRanges.for_part,
+                lerp=StandinRanges.lerp, n_max=200, min_gap=400, val_rides=3, val_ride_steps=60, n_dec=500,
+                progress=False, log_every=500, checkpoint_every=1000)
+    base.update(overrides)
+    return TrainConfig(**base)

@@ -1,0 +1,137 @@
+"""Training loop end to end on the stand-in env: smoke run, curriculum integration, Ctrl-C, NaN."""
+import json
+
+import pytest
+import torch
+
+from whipple_rl.trainers.checkpoint import CHECKPOINT_NAME, load_checkpoint, load_deterministic_actor
+from whipple_rl.trainers.presets import PRESETS, Preset, get_preset
+from whipple_rl.trainers.standin import StandinRanges, standin_config
+from whipple_rl.trainers.trainer import EXIT_NAN, Trainer, train
+
+
+def test_presets_are_data():
+    paper = get_preset("paper")
+    assert paper.hidden == (256, 256) and paper.lr == 3e-4 and paper.batch_size == 256
+    assert paper.gamma == 0.99 and paper.tau == 0.005 and paper.buffer_size == 1_000_000 and paper.utd == 1.0
+    fast = get_preset("fast")
+    assert fast.workers == 2 and fast.utd < 1.0
+    assert Preset.from_dict(fast.to_dict()) == fast
+    with pytest.raises(ValueError, match="unknown preset 'slow'"):
+        get_preset("slow")
+    with pytest.raises(ValueError, match="frames_per_batch"):
+        Preset("x", workers=2, frames_per_batch=3)
+    with pytest.raises(ValueError, match="hidden"):
+        Preset("x", hidden=())
+
+
+def test_smoke_run_two_workers_overlapped(tmp_path):
+    """~2000 steps through a ParallelEnv of 2 workers with collection in a background thread."""
+    preset = PRESETS["fast"].with_(hidden=(16, 16), batch_size=32, init_random_frames=200, workers=2,
+                                   overlap=True, frames_per_batch=100, buffer_size=10_000, utd=0.25)
+    res = train(standin_config(tmp_path, total_steps=2000, preset=preset))
+    s = res.summary
+    assert res.status == "done" and res.exit_code == 0
+    assert s["steps"] == 2000 and s["episodes"] > 0
+    assert s["updates"] == pytest.approx((2000 - 200) * 0.25, abs=30)
+    assert s["env_steps_per_s"] > 0 and s["updates_per_s"] > 0
+    on_disk = json.loads((tmp_path / "summary.json").read_text())
+    assert on_disk["steps"] == 2000 and on_disk["status"] == "done"
+    scalars = {p.stem for p in (tmp_path / "logs").rglob("*.csv")}
+    assert {"env_steps_per_s", "updates_per_s", "alpha"} <= scalars
+    module, meta = load_deterministic_actor(tmp_path)
+    assert module(torch.zeros(3, 16)).shape == (3, 1)
+
+
+def test_curriculum_runs_through_trainer(tmp_path, monkeypatch):
+    """With a fake validator that always succeeds the trainer walks parts 1-4, widening the env's
+    reset ranges, then deploys the agent of the validation that ended the curriculum."""
+    seen = []
+
+    def fake_validate(self):
+        seen.append((self.steps, self.curriculum.part, self.curriculum.widening(self.steps)))
+        return [0.0] * 10
+
+    monkeypatch.setattr(Trainer, "validate", fake_validate)
+    ranges_seen = []
+    cfg = standin_config(tmp_path, total_steps=4000, env_kwargs={"max_steps": 200, "eta_y": 1e9},
+                         n_max=100, min_gap=200, n_dec=500)
+    res = train(cfg, callbacks=[lambda tr: ranges_seen.append(tr.collection.env.ranges)])
+    s = res.summary
+    assert s["curriculum_complete"] and s["curriculum_part"] == 4
+    assert s["steps_to_curriculum_end"] == s["curriculum_advances"][-1][0] + 500 or s["steps_to_curriculum_end"] > 0
+    assert [a[1] for a in s["curriculum_advances"]] == [2, 3, 4]
+    assert not any(w for _, _, w in seen)                      # never validated while widening
+    steps = [st for st, _, _ in seen]
+    assert all(b - a >= 200 for a, b in zip(steps, steps[1:]))
+    # the env saw ranges strictly between part 1 and part 2 while widening, then part 4
+    offs = sorted({r.offset for r in ranges_seen})
+    assert any(0.2 < o < 0.4 for o in offs)
+    assert ranges_seen[-1] == StandinRanges.for_part(4)
+    _, meta = load_deterministic_actor(tmp_path)
+    assert meta["deployed_kind"] == "curriculum_complete" and meta["curriculum_complete"]
+    assert meta["steps"] >= s["steps_to_curriculum_end"]
+
+
+def test_real_validation_rides(tmp_path):
+    """validate() rides val_rides fresh resets and scores them with ride_error."""
+    cfg = standin_config(tmp_path, total_steps=0, val_rides=4, val_ride_steps=40,
+                         env_kwargs={"max_steps": 200, "eta_y": 1e9})
+    tr = Trainer(cfg)
+    tr._t_start = 0.0
+    tr._setup()
+    errors = tr.validate()
+    assert len(errors) == 4 and all(0.0 <= e < 1.0 for e in errors)
+    resets = tr.val_env.reset_count
+    assert resets >= 4
+    tr.val_env.eta_y = 0.0  # every ride fails at once
+    assert tr.validate() == [1.0] * 4
+
+
+def test_ctrl_c_writes_checkpoint_and_exits_0(tmp_path):
+    def interrupt(tr):
+        if tr.steps >= 600:
+            raise KeyboardInterrupt
+
+    res = train(standin_config(tmp_path, total_steps=5000, export=False), callbacks=[interrupt])
+    assert res.status == "interrupted" and res.exit_code == 0
+    ck = load_checkpoint(tmp_path)
+    assert ck["counters"]["steps"] == 600
+    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "interrupted"
+    res2 = train(standin_config(tmp_path, total_steps=800, resume=True, export=False))
+    assert res2.status == "done" and load_checkpoint(tmp_path)["counters"]["steps"] == 800
+
+
+def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path):
+    cfg = standin_config(tmp_path, total_steps=5000, checkpoint_every=500, export=False,
+                         env_kwargs={"max_steps": 200, "nan_after": 700})
+    good = {}
+
+    def remember(tr):
+        if (tmp_path / CHECKPOINT_NAME).exists() and "bytes" not in good:
+            good["bytes"] = (tmp_path / CHECKPOINT_NAME).read_bytes()
+
+    res = train(cfg, callbacks=[remember])
+    assert res.status == "nan_loss" and res.exit_code == EXIT_NAN
+    assert res.summary["steps"] < 5000
+    assert (tmp_path / CHECKPOINT_NAME).read_bytes() == good["bytes"]
+    ck = load_checkpoint(tmp_path)
+    assert ck["counters"]["steps"] == 500
+    assert all(torch.isfinite(v).all() for v in ck["loss"].values() if v.is_floating_point())
+
+
+def test_cli_train_and_resume(tmp_path, capsys):
+    from whipple_rl.cli import main
+
+    out = tmp_path / "cli"
+    args = ["train", "--standin-env", "--settings", "prop", "--seed", "1", "--total-steps", "300",
+            "--out", str(out), "--workers", "1", "--no-progress"]
+    assert main(args) == 0
+    # the run stops at the first whole batch (fast preset: 200 steps) at or after --total-steps
+    assert json.loads((out / "summary.json").read_text())["steps"] == 400
+    args[args.index("300")] = "600"
+    assert main(args + ["--resume"]) == 0
+    assert load_checkpoint(out)["counters"]["steps"] == 600
+    assert "600 steps" in capsys.readouterr().out
+    assert main(["train", "--standin-env", "--settings", "nope", "--total-steps", "10", "--out",
+                 str(tmp_path / "x")]) == 2

@@ -1,0 +1,64 @@
+"""``whipple-rl train``: train one SAC agent with the curriculum (see docs/training.md)."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from .presets import PRESETS
+
+    parser.add_argument("--settings", default="prop", help="settings name (prop, alt1 .. alt5)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed")
+    parser.add_argument("--total-steps", type=int, required=True,
+                        help="learning steps (environment steps over all workers) to reach")
+    parser.add_argument("--out", required=True, help="run folder (checkpoint, logs, summary.json, policy)")
+    parser.add_argument("--resume", action="store_true", help="continue the run in --out to --total-steps")
+    parser.add_argument("--preset", default="fast", choices=sorted(PRESETS), help="hyper-parameter preset")
+    parser.add_argument("--save-buffer", action="store_true",
+                        help="also checkpoint the replay buffer (TorchRL memmap storage, large)")
+    parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
+    parser.add_argument("--workers", type=int, default=None, help="override the preset's env workers")
+    parser.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
+    # test seam: train on the tiny stand-in env of whipple_rl.trainers.standin (tests, docs)
+    parser.add_argument("--standin-env", action="store_true", help=argparse.SUPPRESS)
+
+
+def config_from_args(args: argparse.Namespace):
+    from whipple_rl.settings import get_settings
+
+    from .presets import get_preset
+    from .trainer import TrainConfig
+
+    get_settings(args.settings)  # ValueError listing the valid names
+    preset = get_preset(args.preset)
+    if args.workers is not None:
+        preset = preset.with_(workers=args.workers,
+                              frames_per_batch=max(args.workers, preset.frames_per_batch // args.workers * args.workers))
+    if args.total_steps < 0:
+        raise ValueError(f"--total-steps must be >= 0, got {args.total_steps}")
+    extra = {}
+    if getattr(args, "standin_env", False):
+        from .standin import StandinRanges, make_standin_env
+
+        extra = dict(env_factory=make_standin_env, for_part=StandinRanges.for_part, lerp=StandinRanges.lerp)
+    return TrainConfig(settings=args.settings, seed=args.seed, total_steps=args.total_steps, out_dir=args.out,
+                       preset=preset, resume=args.resume, save_buffer=args.save_buffer,
+                       checkpoint_every=args.checkpoint_every, progress=not args.no_progress, **extra)
+
+
+def run(args: argparse.Namespace) -> int:
+    from .checkpoint import CheckpointError
+    from .trainer import EXIT_ERROR, train
+
+    try:
+        cfg = config_from_args(args)
+        result = train(cfg)
+    except (CheckpointError, ValueError) as exc:
+        print(f"whipple-rl train: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    s = result.summary
+    print(f"{result.status}: {s['steps']} steps, {s['updates']} updates, part {s['curriculum_part']}, "
+          f"curriculum {'complete at step ' + str(s['steps_to_curriculum_end']) if s['curriculum_complete'] else 'not complete'}, "
+          f"{s['env_steps_per_s']:.0f} steps/s, {s['updates_per_s']:.0f} updates/s -> {args.out}")
+    return result.exit_code
