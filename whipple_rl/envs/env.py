@@ -149,6 +149,7 @@ class WhippleBicycleEnv(EnvBase):
         self._full_windows = 0
         self._last_float = np.zeros(_N_FLOAT, dtype=np.float32)
         self._reset_count = 0
+        self._clip_offset = 0
 
     # ------------------------------------------------------------------ specs
     def _make_specs(self) -> None:
@@ -206,12 +207,16 @@ class WhippleBicycleEnv(EnvBase):
     def counters(self) -> dict:
         """Current ride and window counters (python ints)."""
         return dict(ride_step=self._ride_step, window_step=self._window_step,
-                    full_windows=self._full_windows, clip_count=int(self.sim.clip_count),
+                    full_windows=self._full_windows, clip_count=int(self.sim.clip_count) - self._clip_offset,
                     resets=self._reset_count)
 
     # ------------------------------------------------------------------ EnvBase API
     def _set_seed(self, seed: Optional[int]) -> None:
+        """Seed the reset generator; also restarts the window clock and the clip count, so that a
+        seeded env replays exactly."""
         self._rng = np.random.default_rng(seed)
+        self.reset_windows()
+        self._clip_offset = int(self.sim.clip_count)
 
     def _initial_q(self) -> tuple[np.ndarray, object]:
         """Draw q0 (10,) and the path for a new ride."""
@@ -309,7 +314,7 @@ class WhippleBicycleEnv(EnvBase):
         f[18] = t0_front
         f[19] = time
         self._last_float = f
-        ints = torch.tensor([self._ride_step, self._window_step, self._full_windows, int(self.sim.clip_count)],
+        ints = torch.tensor([self._ride_step, self._window_step, self._full_windows, int(self.sim.clip_count) - self._clip_offset],
                             dtype=torch.int64).split(1)
         bools = torch.tensor([window_end, window_full, solver_failed, clipped, terminated, truncated,
                               terminated or truncated], dtype=torch.bool).split(1)
@@ -361,7 +366,7 @@ class WhippleBicycleEnv(EnvBase):
             truncated = (not failed) and self._full_windows >= 2
         else:
             truncated = (not failed) and self._ride_step >= self._max_episode_steps
-        out = self._output(q, P, Q, speed, time, t0_rear, t0_front, reward=0.0 if solver_failed else math.nan,
+        out = self._output(q, P, Q, speed, time, t0_rear, t0_front, reward=math.nan,
                            terminated=failed, truncated=truncated, window_end=window_end,
                            window_full=window_full, solver_failed=solver_failed, clipped=bool(res.clipped))
         if window_end:

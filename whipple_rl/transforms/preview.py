@@ -70,6 +70,8 @@ class PathPreview(Transform):
         next_tensordict.set(self.out_keys[0], torch.from_numpy(t.astype(np.float32)))
         return next_tensordict
 
+    forward = _call
+
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         self.__dict__["_source_env"] = weakref.ref(find_base_env(self))  # re-resolve at each reset
         return self._call(tensordict_reset)
