@@ -4,7 +4,7 @@ A closed counter-clockwise loop, start (0, 0) with heading 0 (along +x), with st
 a = 5 m, a lane change, a slalom, four corners of different radii, a full circle, a 'hard' lane change
 (sharper than every lane change of the learning ranges and shorter than any of them) and an S-bend.
 The two long straights close the loop exactly; their lengths are closed-form
-(60 - 12 sqrt 2 m and 37.5 - 12 sqrt 2 m). Do not change this list: results depend on it
+(60 - 12 sqrt 2 m and 38.5 - 12 sqrt 2 m). Do not change this list: results depend on it
 (docs/paths.md shows it and its figure, docs/img/benchmark_path.png).
 """
 from __future__ import annotations
@@ -43,14 +43,14 @@ BENCHMARK_ELEMENTS = (
     Arc(8.0, _pi / 2),             # 13 left corner R = 8 m (the smallest learning radius) -> heading 180 deg
     # top side, heading 180 deg (-x)
     Line(_a),                      # 14
-    LaneChange(10.0, -4.0),        # 15 hard lane change: 4 m to the right over 10 m
+    LaneChange(10.0, -5.0),        # 15 hard lane change: a = 5 m to the right over 2a = 10 m
     Line(_a),                      # 16
     Arc(-12.0, _pi / 4),           # 17 S-bend: right 45 deg, left 45 deg (R = 12 m)
     Arc(12.0, _pi / 4),            # 18
     Line(60.0 - 12.0 * _SQ2),      # 19 closing straight in x (43.03 m)
     Arc(14.0, _pi / 2),            # 20 left corner R = 14 m -> heading 270 deg
     # left side, heading 270 deg (-y)
-    Line(37.5 - 12.0 * _SQ2),      # 21 closing straight in y (20.53 m)
+    Line(38.5 - 12.0 * _SQ2),      # 21 closing straight in y (21.53 m)
     Arc(10.0, _pi / 2),            # 22 left corner R = 10 m -> heading 360 deg, back at (0, 0)
 )
 

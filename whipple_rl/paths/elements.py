@@ -468,10 +468,27 @@ class LaneChange(_Tabulated):
 
     @property
     def max_curvature(self) -> float:
-        """max |curvature| (1/m), at x = length (1/2 -+ sqrt(3)/6)."""
-        q = 0.5 - math.sqrt(3.0) / 6.0
-        u = self._u_of_t(q * self.length)
-        return abs(self._kappa(u))
+        """max |curvature| (1/m) over the element (dense sampling refined by golden section)."""
+        L = self.length
+
+        def kappa(x):
+            _, dy = self._dr(x)
+            _, ddy = self._ddr(x)
+            return abs(ddy) / (1.0 + dy * dy) ** 1.5
+
+        x = np.linspace(0.0, 0.5 * L, 401)          # symmetric about the middle
+        _, dy = self._dr_arr(x)
+        _, ddy = self._ddr_arr(x)
+        i = int(np.argmax(np.abs(ddy) / (1.0 + dy * dy) ** 1.5))
+        a, b = x[max(i - 1, 0)], x[min(i + 1, len(x) - 1)]
+        g = 0.5 * (math.sqrt(5.0) - 1.0)
+        for _ in range(80):
+            c, d = b - g * (b - a), a + g * (b - a)
+            if kappa(c) >= kappa(d):
+                b = d
+            else:
+                a = c
+        return kappa(0.5 * (a + b))
 
     @property
     def max_slope(self) -> float:

@@ -42,3 +42,39 @@ def plot_path(path, ax=None, preview_points=None, ds: float = 0.2, joints: bool 
     ax.set_ylabel("y (m)")
     ax.grid(True, lw=0.3)
     return ax
+
+
+def draw_benchmark_figure(out="docs/img/benchmark_path.png", dpi: int = 110):
+    """Draw the benchmark path with its element indices and named segments to ``out`` (PNG).
+
+    Regenerate with ``python -m whipple_rl.paths.plotting``.
+    """
+    import pathlib
+
+    from matplotlib.figure import Figure
+
+    from .benchmark import BENCHMARK_SEGMENTS, benchmark_path
+
+    path = benchmark_path()
+    fig = Figure(figsize=(10, 5.2))
+    ax = fig.subplots()
+    plot_path(path, ax=ax, label="benchmark path", annotate=True, color="0.55", lw=1.2)
+    colors = ["C3", "C4", "C5", "C6", "C1", "C2", "C9", "C8"]
+    for j, (name, idx) in enumerate(BENCHMARK_SEGMENTS.items()):
+        for n, i in enumerate(idx):
+            s0 = path.element_starts[i]
+            s = np.linspace(s0, s0 + path.elements[i].arc_length, 200)
+            xy = path.position(s)
+            ax.plot(xy[:, 0], xy[:, 1], color=colors[j % len(colors)], lw=2.2,
+                    label=name.replace("_", " ") if n == 0 else None)
+    ax.set_title(f"benchmark path: {len(path.elements)} elements, {path.length:.1f} m, closed "
+                 "(start (0, 0), heading +x, counter-clockwise)", fontsize=10)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=8, ncol=5, frameon=False)
+    out = pathlib.Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=dpi, bbox_inches="tight")
+    return out
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(draw_benchmark_figure())

@@ -97,8 +97,6 @@ class PathRanges:
         for f in fields(cls):
             x, y = getattr(a, f.name), getattr(b, f.name)
             kw[f.name] = tuple(xi + frac * (yi - xi) for xi, yi in zip(x, y))
-        m = kw["mix"]
-        kw["mix"] = (m[0], m[1], 1.0 - m[0] - m[1])
         return cls(**kw)
 
 
