@@ -125,7 +125,7 @@ def _failure_from_step(nxt, eta_y: float, eta_roll: float) -> str:
 
 def ride(policy, path, speed: float, duration: float | None = None, settings: str | None = None,
          label: str | None = None, path_name: str | None = None, max_time: float | None = None,
-         record_ode2: bool = False) -> RideResult:
+         record_ode2: bool = False, until_s: float | None = None) -> RideResult:
     """Ride ``policy`` along ``path`` at ``speed`` (m/s) from the path's start in the reference configuration.
 
     policy: a policy object or anything ``load_policy`` accepts ("lqr", a file, a run folder).
@@ -134,8 +134,10 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
     settings: the env settings (default: the policy's own; the observation layouts must match).
     max_time: safety limit in s for ``duration=None`` (default: 3 x path length / speed + 30 s).
     record_ode2: also record Exudyn's ODE2 coordinates per control step (for a solution file).
+    until_s: end the ride (completed) once P_P0 has travelled this arc length (m) along the path.
     The ride ends early when the bicycle fails: |roll| > 45 deg (``"roll"``), d(P, P_P0) > 3.5 m
-    (``"distance"``) or a solver failure (``"solver"``).
+    (``"distance"``), a solver failure (``"solver"``), or when the policy raises or returns a
+    non-finite angle (``"policy: ..."``).
     """
     import torch
 
@@ -188,13 +190,18 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
     record(td)
     progress = 0.0          # unwrapped arc length travelled by P_P0 (m)
     s_prev = rows_s[0]
-    reason, completed = "", False
+    reason, completed, at_open_end = "", False, False
     clip0 = None
     while True:
         obs = rows_obs[-1]
-        action = float(np.asarray(policy(obs), dtype=float).reshape(-1)[0])
+        try:
+            action = float(np.asarray(policy(obs), dtype=float).reshape(-1)[0])
+        except Exception as exc:  # noqa: BLE001 - a policy error ends (and fails) this ride, not the sweep
+            reason = f"policy: {type(exc).__name__}: {exc}"
+            break
         if not math.isfinite(action):
-            raise ValueError(f"policy returned a non-finite steering set angle ({action}) at t={rows_t[-1]:.2f} s")
+            reason = f"policy: non-finite steering set angle ({action})"
+            break
         rows_act.append(action)
         td["action"] = torch.tensor([action], dtype=torch.float32)
         td = env.step(td)
@@ -215,12 +222,18 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
             reason = _failure_from_step(nxt, ETA_Y, ETA_ROLL)
             break
         t_now = rows_t[-1] - rows_t[0]
+        if until_s is not None and progress >= until_s:
+            completed = True
+            break
+        if not path.closed and s_now >= length - 1e-6:   # the end of an open path ends every ride
+            completed = at_open_end = True
+            break
         if duration is not None:
             if t_now >= float(duration) - 1e-9:
                 completed = True
                 break
         else:
-            if (path.closed and progress >= length) or (not path.closed and s_now >= length - 1e-6):
+            if path.closed and progress >= length:
                 completed = True
                 break
             if t_now >= max_time:
@@ -228,8 +241,8 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
         td = nxt   # the next step's input: its observations (step_mdp without the copying)
     rows_act.append(float("nan"))
     wall = _time.perf_counter() - start
-    clip_count = int(nxt["clip_count"].item()) - (clip0 or 0)
-    if not path.closed and completed:
+    clip_count = int(nxt["clip_count"].item()) - (clip0 or 0) if clip0 is not None else 0
+    if at_open_end:
         # the last step may carry P past the end of an open path (P_P0 sticks to the end point):
         # drop samples beyond the end so that the overshoot is not counted as a distance
         end_xy = np.asarray(path.position(length), dtype=float)

@@ -9,6 +9,7 @@ no Python class of the original network.
 """
 from __future__ import annotations
 
+import io
 import json
 import os
 import zipfile
@@ -106,7 +107,15 @@ def export_policy(
         program = torch.export.export(wrapper, (example,), dynamic_shapes=({0: batch},))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    torch.export.save(program, str(path), extra_files={METADATA_NAME: meta_json})
+    buffer = io.BytesIO()   # through a buffer: torch.export insists on the .pt2 suffix for file names
+    torch.export.save(program, buffer, extra_files={METADATA_NAME: meta_json})
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_bytes(buffer.getvalue())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
     return path
 
 
@@ -230,7 +239,8 @@ def _load_program(path: Path):
     import torch
 
     try:
-        program = torch.export.load(str(path))
+        with open(path, "rb") as fh:
+            program = torch.export.load(io.BytesIO(fh.read()))
     except Exception as exc:  # torch raises various types for foreign archives
         raise PolicyFormatError(f"{str(path)!r}: cannot load the exported actor ({type(exc).__name__}: {exc})") from exc
     return program.module()

@@ -105,7 +105,9 @@ def save_beeswarm(explanation, out: str | Path, max_display: int = 8, title: str
 
 def explain_policy(policy, speed: float = 4.0, out: str | Path | None = None, max_evals: int | None = None,
                    n_background: int = 100, seed: int = 0, settings: str | None = None, ride_result=None):
-    """Ride the benchmark path at ``speed`` (m/s), explain the policy on the slalom's observations.
+    """Ride the benchmark path at ``speed`` (m/s) through the slalom, explain the policy on its observations.
+
+    ``ride_result``: explain the slalom observations of this benchmark ride instead of riding.
 
     Returns the shap ``Explanation`` (its ``.ranking`` attribute holds the JSON ranking list). With
     ``out`` (a folder) it writes ``shap_beeswarm.png`` and ``shap_ranking.json``
@@ -116,8 +118,10 @@ def explain_policy(policy, speed: float = 4.0, out: str | Path | None = None, ma
     from whipple_rl.paths import benchmark_path
 
     policy = load_policy(policy, settings=settings)
-    if ride_result is None:
-        ride_result = ride(policy, benchmark_path(), speed, settings=settings, path_name="benchmark")
+    if ride_result is None:   # ride to the end of the slalom only
+        path = benchmark_path()
+        _, slalom_end = benchmark_segment_range("slalom", path)
+        ride_result = ride(policy, path, speed, settings=settings, path_name="benchmark", until_s=slalom_end + 1.0)
     X, (lo, hi) = slalom_observations(ride_result)
     explanation = shap_explanation(policy, X, feature_names=policy.feature_names, n_background=n_background,
                                    max_evals=max_evals, seed=seed)

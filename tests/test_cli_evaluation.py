@@ -1,0 +1,167 @@
+"""The evaluate, ride, explain and demo commands end to end on tiny policies and short rides."""
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from whipple_rl.cli import main
+from whipple_rl.explain import export_policy
+
+
+class TinyActor(torch.nn.Module):
+    def __init__(self):
+        super().__init__()
+        torch.manual_seed(0)
+        self.net = torch.nn.Sequential(torch.nn.Linear(16, 8), torch.nn.Tanh(), torch.nn.Linear(8, 1))
+
+    def forward(self, obs):
+        return 0.2 * torch.tanh(self.net(obs))
+
+
+@pytest.fixture(scope="module")
+def tiny_policy(tmp_path_factory):
+    path = tmp_path_factory.mktemp("policy") / "tiny.pt"
+    export_policy(TinyActor().eval(), "prop", path, {"training_steps": 0})
+    return path
+
+
+def _png(path):
+    assert path.is_file(), path
+    assert path.read_bytes()[:4] == b"\x89PNG", path
+
+
+def test_evaluate_json_and_figures(tiny_policy, tmp_path, capsys):
+    out = tmp_path / "eval"
+    rc = main(["evaluate", "--policy", f"{tiny_policy},lqr", "--paths", "random", "--speeds", "4,6",
+               "--random-duration", "2", "--out", str(out), "--json", "--workers", "1", "--no-progress"])
+    assert rc == 0
+    printed = json.loads(capsys.readouterr().out)
+    written = json.loads((out / "metrics.json").read_text())
+    assert printed == written
+    rows = written["results"]
+    assert len(rows) == 4
+    assert {(r["policy"], r["speed"]) for r in rows} == {("tiny", 4.0), ("tiny", 6.0), ("lqr", 4.0), ("lqr", 6.0)}
+    for r in rows:
+        assert set(r) >= {"path", "speed", "policy", "mean_distance", "max_distance", "failed"}
+        assert r["path"] == "random" and 0 <= r["mean_distance"] <= r["max_distance"]
+    for r in rows:   # 2 s = 40 control steps unless the ride failed earlier
+        assert (r["steps"] == 40 and not r["failed"]) or (r["steps"] <= 40 and r["failed"] and r["failure_reason"])
+    # same random path for both policies at one speed, T(v) = mean over the two agents
+    T = {(t["path"], t["speed"]): t for t in written["T"]}
+    for v in (4.0, 6.0):
+        means = [r["mean_distance"] for r in rows if r["speed"] == v]
+        assert T[("random", v)]["T"] == pytest.approx(np.mean(means), abs=1e-5)
+        assert T[("random", v)]["n_agents"] == 2
+    for name in ("T_over_speed_random.png", "T_over_speed_random_all_agents.png", "distances_tiny_random.png",
+                 "distances_lqr_random.png"):
+        _png(out / name)
+
+
+def test_evaluate_in_a_process_pool_on_the_benchmark(tiny_policy, tmp_path, capsys):
+    """The untrained tiny policy falls early on the benchmark path: a short ride, marked failed."""
+    out = tmp_path / "eval"
+    rc = main(["evaluate", "--policy", str(tiny_policy), "--paths", "benchmark", "--speeds", "3,5",
+               "--out", str(out), "--workers", "2", "--no-progress"])
+    assert rc == 0
+    rows = json.loads((out / "metrics.json").read_text())["results"]
+    assert [r["speed"] for r in rows] == [3.0, 5.0]
+    assert all(r["failed"] and r["failure_reason"] in ("roll", "distance") for r in rows)
+    _png(out / "T_over_speed_benchmark.png")
+    assert "tiny" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--speeds", "0,2"], "speed"),
+    (["--speeds", "2,12"], "speed"),
+    (["--speeds", "2:7"], "speed"),
+    (["--speeds", "2,,3"], "speed"),
+    (["--paths", "moon"], "paths"),
+    (["--policy", "nonsense"], "unknown policy"),
+    (["--policy", "lqr,,lqr"], "policy"),
+])
+def test_evaluate_bad_input(args, message, tmp_path, capsys):
+    base = ["evaluate", "--policy", "lqr", "--paths", "random", "--speeds", "4", "--out", str(tmp_path)]
+    argv = base.copy()
+    for k in range(0, len(args), 2):
+        argv[argv.index(args[k]) + 1] = args[k + 1]
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_evaluate_pretrained_missing_is_clear(tmp_path, capsys):
+    from whipple_rl.explain.policies import PRETRAINED_PATH
+
+    if PRETRAINED_PATH.is_file():
+        pytest.skip("an agent is shipped")
+    assert main(["evaluate", "--policy", "pretrained", "--speeds", "4", "--out", str(tmp_path)]) == 2
+    assert "no trained agent is shipped" in capsys.readouterr().err
+
+
+def test_ride_with_animation_and_exudyn_solution(tmp_path, capsys):
+    from PIL import Image
+    from exudyn.utilities import LoadSolutionFile
+
+    out = tmp_path / "ride"
+    rc = main(["ride", "--policy", "lqr", "--path", "random", "--seed", "3", "--speed", "5", "--duration", "3",
+               "--out", str(out), "--animate", "--exudyn-solution", "--json"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["steps"] == 60 and not summary["failed"] and summary["path"] == "random"
+    _png(out / "ride_over_arclength.png")
+    _png(out / "trajectory.png")
+    with Image.open(out / "ride.gif") as gif:
+        assert gif.n_frames > 10
+    sol = LoadSolutionFile(str(out / "exudyn_solution.txt"), verbose=False)
+    assert sol["nRows"] == 61 and sol["columnsExported"][0] == sol["nColumns"] > 20
+    data = np.load(out / "ride.npz")
+    assert data["q"].shape == (61, 10) and data["observation"].shape == (61, 16)
+    assert main(["ride", "--policy", "lqr", "--speed", "11", "--out", str(out)]) == 2
+    assert "speed" in capsys.readouterr().err
+
+
+def test_explain_lqr_on_the_slalom(tmp_path, capsys):
+    out = tmp_path / "shap"
+    rc = main(["explain", "--policy", "lqr", "--out", str(out), "--json", "--max-evals", "40",
+               "--n-background", "10"])
+    assert rc == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record == json.loads((out / "shap_ranking.json").read_text())
+    ranking = record["ranking"]
+    from whipple_rl.settings import feature_names
+
+    assert sorted(r["feature"] for r in ranking) == sorted(feature_names("prop"))
+    values = [r["mean_abs_shap"] for r in ranking]
+    assert values == sorted(values, reverse=True) and values[0] > 0
+    assert record["n_observations"] > 100          # the slalom at 4 m/s: about 42 m / (4 m/s * 0.05 s)
+    _png(out / "shap_beeswarm.png")
+
+
+def test_demo_falls_back_to_lqr(tmp_path, capsys):
+    from whipple_rl.explain.policies import PRETRAINED_PATH
+
+    if PRETRAINED_PATH.is_file():
+        pytest.skip("an agent is shipped")
+    out = tmp_path / "demo"
+    assert main(["demo", "--speeds", "6", "--out", str(out), "--workers", "1"]) == 0
+    text = capsys.readouterr().out
+    assert "no trained agent is shipped yet" in text and "lqr" in text
+    assert "6.00" in text and "mean dist" in text
+    record = json.loads((out / "demo.json").read_text())
+    assert record["policy"] == "lqr" and len(record["results"]) == 1
+    for name in ("distances_over_speed.png", "ride_over_arclength_6.png", "trajectory_6.png"):
+        _png(out / name)
+
+
+def test_demo_without_lqr_uses_a_hand_written_policy(monkeypatch):
+    import whipple_rl.explain.policies as policies
+    from whipple_rl.evaluation.demo import choose_policy
+    from whipple_rl.evaluation.simple_policy import SteerIntoLeanPolicy
+
+    def broken(name, settings=None):
+        raise NotImplementedError("no baseline here")
+
+    monkeypatch.setattr(policies, "load_baseline", broken)
+    spec, label, notices = choose_policy("pretrained" if not policies.PRETRAINED_PATH.is_file() else "nonsense")
+    assert isinstance(spec, SteerIntoLeanPolicy) and label == "steer-into-lean"
+    assert len(notices) == 2 and "LQR baseline is not available" in notices[1]
