@@ -21,7 +21,8 @@ def models():
 
 @pytest.fixture(scope="module")
 def controller(models):
-    return LQRController("prop", models=models)
+    # the linear stand-in rides at a constant speed: schedule on the measured speed
+    return LQRController("prop", models=models, speed_estimate="measured")
 
 
 # ---------------------------------------------------------------- design
@@ -195,12 +196,12 @@ def test_controller_reads_every_settings_layout(name, models):
     for i in range(5):
         obs[f(f"t_P{i}")] = t[i]
     speed, x, kappa = c.state_and_curvature(obs)
-    assert speed == pytest.approx(4.0)
+    assert speed == pytest.approx(4.0, abs=0.01)  # upright-equivalent speed, nearly upright
     np.testing.assert_allclose(x, [-0.2, 0.03, 0.01, -0.02, 0.03, -0.04], atol=1e-6)
     assert kappa == pytest.approx(0.0, abs=1e-6)
     assert ds == pytest.approx(2.0 if name == "alt2" else 1.6)
     u = c(obs)
-    K, _, _ = c.schedule.interpolate(4.0)
+    K, _, _ = c.schedule.interpolate(speed)
     assert u == pytest.approx(-K @ x)
 
 
@@ -229,11 +230,61 @@ def test_stand_in_rejects_roll_rate_on_straight(controller, models, speed):
 
 @pytest.mark.parametrize("speed", [2.0, 4.5, 7.0])
 def test_feedforward_removes_steady_arc_error(models, speed):
-    with_ff = LQRController("prop", models=models)
-    without = LQRController("prop", models=models, preview={"feedforward": False})
+    with_ff = LQRController("prop", models=models, speed_estimate="measured")
+    without = LQRController("prop", models=models, preview={"feedforward": False}, speed_estimate="measured")
     k = 1 / 12.0
     r1 = ride_linear(with_ff, models, speed, curvature=k, steps=800)
     r0 = ride_linear(without, models, speed, curvature=k, steps=800)
     assert abs(r1.x[-1, 0]) < 0.01
     assert abs(r0.x[-1, 0]) > 10 * abs(r1.x[-1, 0])
     assert r1.x[-1, 2] < 0  # leaning into the left turn
+
+
+def test_pickles(controller):
+    import pickle
+
+    back = pickle.loads(pickle.dumps(controller))
+    obs = np.zeros(16)
+    obs[controller.feature_names.index("theta_F_rate")] = 4.0 / 0.35
+    obs[controller.feature_names.index("roll")] = 0.02
+    assert back(obs) == pytest.approx(controller(obs))
+
+
+def test_load_policy_serves_the_baseline():
+    policies = pytest.importorskip("whipple_rl.explain.policies")
+    p = policies.load_policy("lqr", settings="alt2")
+    assert isinstance(p, LQRController) and p.settings == "alt2"
+    assert p.feature_names == feature_names("alt2")
+    p = policies.load_policy("lqr")
+    assert p.settings == "prop"
+
+
+def test_energy_speed_undoes_lean_and_matches_constants():
+    from whipple_rl.control.lqr import COM_HEIGHT, FRONT_WHEEL_RADIUS, STEER_AXIS_TILT, WHEELBASE, energy_speed
+
+    # upright and straight: the measured speed itself
+    assert energy_speed(5.0, 0.0, 0.0) == pytest.approx(5.0)
+    # leaning lowers the centre of mass: the upright-equivalent speed is lower than the measured one
+    assert energy_speed(5.0, 0.3, 0.0) < 5.0
+    # turning right (steer < 0) leaning right (roll > 0): the centre of mass runs inside, slower
+    assert energy_speed(5.0, 0.3, -0.1) < energy_speed(5.0, 0.3, 0.0)
+    np.testing.assert_allclose(energy_speed(np.full(3, 4.0), np.zeros(3), np.zeros(3)), 4.0)
+    bicycle = pytest.importorskip("whipple_rl.bicycle")
+    p = bicycle.BicycleParameters()
+    assert FRONT_WHEEL_RADIUS == p.r_F and WHEELBASE == p.wheelbase and STEER_AXIS_TILT == pytest.approx(p.steer_axis_tilt)
+    h = (p.m_R * p.r_R + p.m_B * -p.z_B + p.m_H * -p.z_H + p.m_F * p.r_F) / (p.m_R + p.m_B + p.m_H + p.m_F)
+    assert COM_HEIGHT == pytest.approx(h)
+
+
+def test_schedule_uses_energy_speed(models):
+    c = LQRController("prop", models=models, speeds=[3.0, 3.5, 4.0])
+    obs = np.zeros(16)
+    f = c.feature_names.index
+    obs[f("theta_F_rate")] = 4.05 / 0.35
+    obs[f("roll")] = 0.3  # measured 4.05 m/s in a lean: upright-equivalent below 4.0
+    speed, _, _ = c.state_and_curvature(obs)
+    assert speed < 4.0
+    measured = LQRController("prop", models=models, speeds=[3.0, 3.5, 4.0], speed_estimate="measured")
+    assert measured.state_and_curvature(obs)[0] == pytest.approx(4.05)
+    with pytest.raises(ValueError, match="speed_estimate"):
+        LQRController("prop", models=models, speed_estimate="gps")

@@ -34,6 +34,40 @@ from whipple_rl.control.models import N_STATE, STATE_NAMES, LinearModels
 STEER_SET_LIMIT = float(np.radians(70.0))
 #: front wheel radius of the benchmark bicycle (m): speed = theta_F_rate * rF
 FRONT_WHEEL_RADIUS = 0.35
+#: benchmark geometry used by the energy speed estimate: wheelbase w (m), steer axis tilt (rad)
+WHEELBASE = 1.02
+STEER_AXIS_TILT = float(np.pi / 10.0)
+#: height of the whole bicycle's centre of mass, upright (m): masses R 2, B 85, H 4, F 3 kg at
+#: heights 0.3, 0.9, 0.7, 0.35 m
+COM_HEIGHT = (2.0 * 0.3 + 85.0 * 0.9 + 4.0 * 0.7 + 3.0 * 0.35) / 94.0
+GRAVITY = 9.81
+
+
+def energy_speed(front_speed, roll, steer, wheelbase: float = WHEELBASE, tilt: float = STEER_AXIS_TILT,
+                 com_height: float = COM_HEIGHT, gravity: float = GRAVITY):
+    """Upright-equivalent forward speed (m/s) of the unpowered bicycle from one observation.
+
+    The observed speed rF * theta_F_rate swings with the lean in a turn: the front wheel runs outside
+    the rear one, the centre of mass (inside the turn) moves slower than the contact point P, and
+    leaning converts height into speed. Undone here, to first order in the geometry:
+
+        delta_e = atan(tan(steer) cos(tilt) / cos(roll))   front wheel heading in the ground plane
+        v_P     = front_speed cos(delta_e)                 rear contact speed
+        v_com   = v_P (1 + h sin(roll) tan(delta_e) / w)   centre of mass on its own radius
+        v       = sqrt(v_com^2 - 2 g h (1 - cos(roll)))    energy: the upright speed
+
+    (roll > 0 leans right, steer > 0 turns left: simulation signs). Nearly constant over a ride
+    (5.93..6.05 m/s where the observed speed swung 5.75..7.48 m/s at 6 m/s on a R = 10 m circle),
+    so the gains and the feed-forward do not follow the lean-induced swings, which otherwise close
+    a destabilising loop (deeper lean -> higher observed speed -> deeper lean reference).
+    """
+    v = np.asarray(front_speed, dtype=float)
+    roll = np.asarray(roll, dtype=float)
+    steer = np.asarray(steer, dtype=float)
+    de = np.arctan(np.tan(np.clip(steer, -1.4, 1.4)) * np.cos(tilt) / np.cos(np.clip(roll, -1.4, 1.4)))
+    v_com = v * np.cos(de) * (1.0 + com_height * np.sin(roll) * np.tan(de) / wheelbase)
+    v2 = v_com ** 2 - 2.0 * gravity * com_height * (1.0 - np.cos(roll))
+    return np.sign(v_com) * np.sqrt(np.maximum(v2, 0.0))
 #: the paper's evaluation range of forward speeds (m/s)
 EVALUATION_SPEEDS = (2.0, 7.0)
 
@@ -343,13 +377,17 @@ class LQRController:
     models: :class:`LinearModels` or a path to a cache (default: the shipped lqr_models.npz,
       finite differences of the Exudyn bicycle with the PD drive).
     preview: :class:`PreviewUse` (or a dict of its fields).
-    out_of_range, speed_tolerance: see :class:`GainSchedule`.
+    out_of_range, speed_tolerance: see :class:`GainSchedule` (applied to the scheduling speed).
+    speed_estimate: "energy" (default): gains and feed-forward are scheduled on :func:`energy_speed`,
+      the upright-equivalent speed; "measured": on rF * theta_F_rate directly (swings with the lean
+      and destabilises deep turns above about 5.5 m/s). The preview spacing always uses the
+      measured speed, as the environment does.
     front_wheel_radius: rF (m) to convert theta_F_rate to speed.
     """
 
     def __init__(self, settings="prop", weights=None, speeds=None, models=None, preview=None,
                  out_of_range: str = "error", speed_tolerance: float = 0.1,
-                 front_wheel_radius: float = FRONT_WHEEL_RADIUS):
+                 speed_estimate: str = "energy", front_wheel_radius: float = FRONT_WHEEL_RADIUS):
         from whipple_rl.settings import feature_names, get_settings
 
         self._settings = get_settings(settings)
@@ -376,6 +414,9 @@ class LQRController:
         if not front_wheel_radius > 0:
             raise ValueError(f"front_wheel_radius must be > 0 m, got {front_wheel_radius!r}")
         self.front_wheel_radius = float(front_wheel_radius)
+        if speed_estimate not in ("energy", "measured"):
+            raise ValueError(f"speed_estimate must be 'energy' or 'measured', got {speed_estimate!r}")
+        self.speed_estimate = speed_estimate
         self.schedule = GainSchedule.design(models, self.weights, out_of_range=out_of_range,
                                             tolerance=speed_tolerance)
 
@@ -393,7 +434,7 @@ class LQRController:
         return v * PREVIEW_TIME if sp == "velocity" else np.full(v.shape, float(sp))
 
     def state_and_curvature(self, obs: np.ndarray):
-        """(speed, lateral state x (..., 6), curvature (...)) read from observations."""
+        """(scheduling speed (...), lateral state x (..., 6), curvature (...)) read from observations."""
         obs = np.asarray(obs, dtype=float)
         if obs.shape[-1] != len(self.feature_names):
             raise ValueError(f"obs must have {len(self.feature_names)} entries in its last axis for "
@@ -401,16 +442,23 @@ class LQRController:
         if not np.isfinite(obs).all():
             raise ValueError("obs must be finite (found NaN or inf)")
         L = self.layout
-        speed = obs[..., L.theta_F_rate] * self.front_wheel_radius
+        measured = obs[..., L.theta_F_rate] * self.front_wheel_radius
         t = obs[..., list(L.preview)]
-        # a speed so low that the preview collapses is reported by the schedule, not here
-        ds = self.preview_spacing(np.maximum(np.abs(speed), 1e-3))
-        offset, heading, kappa = estimate_path(t, ds, self.preview, speed=speed)
+        # the environment spaces the preview with the measured speed; a speed so low that the
+        # preview collapses is reported by the schedule, not here
+        ds = self.preview_spacing(np.maximum(np.abs(measured), 1e-3))
+        offset, heading, kappa = estimate_path(t, ds, self.preview, speed=measured)
         x = np.stack([offset, heading, obs[..., L.roll], obs[..., L.steer], obs[..., L.roll_rate],
                       obs[..., L.steer_rate]], axis=-1)
+        if self.speed_estimate == "energy":
+            speed = energy_speed(measured, obs[..., L.roll], obs[..., L.steer])
+        else:
+            speed = measured
         return speed, x, kappa
 
     def action(self, obs: np.ndarray, return_info: bool = False):
+        """delta_set (rad) for observations (..., n_obs); with ``return_info`` also a dict of the
+        scheduling speed, the lateral state, the curvature estimate and the reference state."""
         speed, x, kappa = self.state_and_curvature(obs)
         K, x_ss, u_ss = self.schedule.interpolate(speed)
         if self.preview.feedforward:
