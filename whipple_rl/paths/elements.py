@@ -344,16 +344,26 @@ class _Tabulated(Element):
         return (dx * ddy - dy * ddx) / (dx * dx + dy * dy) ** 1.5
 
     def _nearest(self, px, py, ua, ub, seed):
-        """Safeguarded Newton on g(t) = (r(t) - p) . r'(t) in [t(ua), t(ub)], in pieces of <= 1 m."""
-        best_u, best_d2 = ua, math.inf
+        """Nearest point on [ua, ub]: g(t) = (r(t) - p) . r'(t) is evaluated at the ends of pieces
+        of <= 1 m; a bracketed Newton iteration runs in each piece where g changes from - to +
+        (a local minimum); the interval's ends count where g points outwards."""
         n_piece = max(1, int(math.ceil((ub - ua) / 1.0)))
         step = (ub - ua) / n_piece
-        for k in range(n_piece):
-            a = ua + k * step
-            b = ub if k == n_piece - 1 else a + step
-            u, d2 = self._nearest_piece(px, py, a, b, seed)
+        us = [ua + k * step for k in range(n_piece)] + [ub]
+        ts = [self._t_of_u(u) for u in us]
+        gs = [self._g(px, py, t) for t in ts]
+        best_u, best_d2 = ua, math.inf
+        if gs[0] >= 0.0:
+            best_u, best_d2 = ua, self._d2t(px, py, ts[0])
+        if gs[-1] <= 0.0:
+            d2 = self._d2t(px, py, ts[-1])
             if d2 < best_d2:
-                best_u, best_d2 = u, d2
+                best_u, best_d2 = ub, d2
+        for k in range(n_piece):
+            if gs[k] < 0.0 < gs[k + 1]:
+                u, d2 = self._newton(px, py, ts[k], ts[k + 1], seed if us[k] < seed < us[k + 1] else None)
+                if d2 < best_d2:
+                    best_u, best_d2 = u, d2
         return best_u, best_d2
 
     def _g(self, px, py, t):
@@ -365,35 +375,36 @@ class _Tabulated(Element):
         x, y = self._r(t)
         return (x - px) ** 2 + (y - py) ** 2
 
-    def _nearest_piece(self, px, py, ua, ub, seed):
-        ta, tb = self._t_of_u(ua), self._t_of_u(ub)
-        ga, gb = self._g(px, py, ta), self._g(px, py, tb)
-        if ga < 0.0 < gb:                       # an interior minimum: bracketed Newton
-            t = self._t_of_u(seed) if ua < seed < ub else 0.5 * (ta + tb)
-            lo, hi = ta, tb
-            tol = 1e-14 * max(1.0, self.t_end)
-            for _ in range(60):
-                x, y = self._r(t)
-                dx, dy = self._dr(t)
-                ddx, ddy = self._ddr(t)
-                ex, ey = x - px, y - py
-                g = ex * dx + ey * dy
-                if g < 0.0:
-                    lo = t
-                else:
-                    hi = t
-                gp = dx * dx + dy * dy + ex * ddx + ey * ddy
-                tn = t - g / gp if gp > 0.0 else 0.5 * (lo + hi)
+    def _newton(self, px, py, lo, hi, seed):
+        """Root of g in (lo, hi) with g(lo) < 0 < g(hi): Newton, bisection where it leaves the bracket."""
+        t = self._t_of_u(seed) if seed is not None else 0.5 * (lo + hi)
+        tol = 1e-14 * max(1.0, self.t_end)
+        for _ in range(60):
+            x, y = self._r(t)
+            dx, dy = self._dr(t)
+            ddx, ddy = self._ddr(t)
+            ex, ey = x - px, y - py
+            g = ex * dx + ey * dy
+            if g < 0.0:
+                lo = t
+            else:
+                hi = t
+            gp = dx * dx + dy * dy + ex * ddx + ey * ddy
+            if gp > 0.0:
+                step = g / gp
+                if abs(step) <= tol:            # converged (tested before the bracket: the last
+                    t -= step                   # step may touch the bracket's end)
+                    break
+                tn = t - step
                 if not (lo < tn < hi):
                     tn = 0.5 * (lo + hi)
-                if abs(tn - t) <= tol:
-                    t = tn
-                    break
+            else:
+                tn = 0.5 * (lo + hi)
+            if abs(tn - t) <= tol:
                 t = tn
-            u = self._u_of_t(t)
-            return u, self._d2t(px, py, t)
-        da, db = self._d2t(px, py, ta), self._d2t(px, py, tb)
-        return (ua, da) if da <= db else (ub, db)
+                break
+            t = tn
+        return self._u_of_t(t), self._d2t(px, py, t)
 
     # vectorised evaluations -----------------------------------------------------------------------
     def local_position(self, u):

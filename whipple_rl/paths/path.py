@@ -348,22 +348,29 @@ class Path:
             k += 1
         return best_s, best_d2
 
-    def _refine_runs(self, px, py, idx: Sequence[int], lo: float, hi: float) -> Tuple[float, float]:
-        """Refine around the sample indices ``idx`` (sorted, unwrapped), each +- one sample spacing,
-        inside [lo, hi]; contiguous indices form one interval."""
+    def _refine_runs(self, px, py, idx: Sequence[int], d2s: Sequence[float], lo: float, hi: float
+                     ) -> Tuple[float, float]:
+        """Refine around the candidate sample indices ``idx`` (sorted, unwrapped; ``d2s`` their
+        squared distances): each contiguous run of indices i..j is searched exactly on
+        [(i - 1/2) h, (j + 1/2) h] clipped to [lo, hi]."""
+        half = 0.5 * self._h
         h = self._h
         best = (lo, math.inf)
         i = 0
-        while i < len(idx):
+        n = len(idx)
+        while i < n:
             j = i
-            while j + 1 < len(idx) and idx[j + 1] == idx[j] + 1:
+            k_best = i
+            while j + 1 < n and idx[j + 1] == idx[j] + 1:
                 j += 1
-            sa = max((idx[i] - 1) * h, lo)
-            sb = min((idx[j] + 1) * h, hi)
-            seed = 0.5 * (idx[i] + idx[j]) * h
-            r = self._nearest_on(px, py, sa, sb, seed)
-            if r[1] < best[1]:
-                best = r
+                if d2s[j] < d2s[k_best]:
+                    k_best = j
+            sa = max(idx[i] * h - half, lo)
+            sb = min(idx[j] * h + half, hi)
+            if sb >= sa:
+                r = self._nearest_on(px, py, sa, sb, idx[k_best] * h)
+                if r[1] < best[1]:
+                    best = r
             i = j + 1
         return best
 
@@ -371,10 +378,10 @@ class Path:
         sx, sy = self._all_samples()
         d2 = (sx - px) ** 2 + (sy - py) ** 2
         m = float(np.min(d2))
-        thr = (math.sqrt(m) + self._h) ** 2
-        idx = np.flatnonzero(d2 <= thr).tolist()
-        hi = self.length * 2 if self.closed else self.length
-        s, d2b = self._refine_runs(px, py, idx, -self.length if self.closed else 0.0, hi)
+        thr = (math.sqrt(m) + 0.5 * self._h) ** 2 * (1.0 + 1e-12)
+        idx = np.flatnonzero(d2 <= thr)
+        lo, hi = (-self.length, 2.0 * self.length) if self.closed else (0.0, self.length)
+        s, d2b = self._refine_runs(px, py, idx.tolist(), d2[idx].tolist(), lo, hi)
         if self.closed and s >= self.length:
             s -= self.length
         return s, d2b
@@ -389,17 +396,25 @@ class Path:
         ``window`` m from ``point``, the global nearest point is returned instead.
         ``point`` may also be (n, 2) (then ``s_hint`` is None or (n,)): returns (n,) arc lengths.
         """
-        p = np.asarray(point, dtype=float)
-        if p.ndim == 2 and p.shape[1] == 2:
-            hints = [None] * len(p) if s_hint is None else np.broadcast_to(np.asarray(s_hint, float), (len(p),))
-            return np.array([self.project(q, h, window) for q, h in zip(p, hints)])
-        px, py = _check_xy("point", point)
+        if isinstance(point, np.ndarray) and point.shape == (2,):
+            px, py = float(point[0]), float(point[1])
+        elif isinstance(point, (tuple, list)) and len(point) == 2 and isinstance(point[0], (float, int)):
+            px, py = float(point[0]), float(point[1])
+        else:
+            p = np.asarray(point, dtype=float) if not isinstance(point, (str, bytes)) else None
+            if p is not None and p.ndim == 2 and p.shape[1] == 2:
+                hints = [None] * len(p) if s_hint is None else np.broadcast_to(np.asarray(s_hint, float), (len(p),))
+                return np.array([self.project(q, h, window) for q, h in zip(p, hints)])
+            px, py = _check_xy("point", point)
+        if not (math.isfinite(px) and math.isfinite(py)):
+            raise ValueError(f"point must be finite, got {point!r}")
         if s_hint is None:
             return self._project_global(px, py)[0]
         s_hint = _check_float("s_hint", s_hint)
-        window = _check_float("window", window)
-        if window <= 0.0:
-            raise ValueError(f"window must be > 0 m, got {window!r}")
+        if window is not DEFAULT_WINDOW:
+            window = _check_float("window", window)
+            if window <= 0.0:
+                raise ValueError(f"window must be > 0 m, got {window!r}")
         s, d2 = self._project_local(px, py, s_hint, window)
         if s is None or d2 > window * window:
             return self._project_global(px, py)[0]
@@ -410,33 +425,43 @@ class Path:
         L = self.length
         X, Y = self._sx_list, self._sy_list
         ns = self._ns
+        closed = self.closed
         for _ in range(8):
-            if self.closed:
-                s_hint = s_hint % L
-                lo, hi = s_hint - window, s_hint + window
+            if closed:
                 if 2.0 * window >= L:
                     return self._project_global(px, py)
+                s_hint = s_hint % L
+                lo, hi = s_hint - window, s_hint + window
             else:
                 s_hint = min(max(s_hint, 0.0), L)
                 lo, hi = max(s_hint - window, 0.0), min(s_hint + window, L)
+            # samples inside the window: i0..i1; one more on each side can hold the sample nearest
+            # to a minimum close to the window's edge
             i0, i1 = math.ceil(lo / h - 1e-9), math.floor(hi / h + 1e-9)
-            self._ensure_range(i0, i1)
-            if self.closed:
-                d2s = [(X[j % ns] - px) ** 2 + (Y[j % ns] - py) ** 2 for j in range(i0, i1 + 1)]
+            if closed:
+                j0, j1 = i0 - 1, i1 + 1
+                self._ensure_range(j0, j1)
+                d2s = [(X[j % ns] - px) ** 2 + (Y[j % ns] - py) ** 2 for j in range(j0, j1 + 1)]
             else:
-                d2s = [(x - px) ** 2 + (y - py) ** 2 for x, y in zip(X[i0:i1 + 1], Y[i0:i1 + 1])]
-            if not d2s:
-                return self._project_global(px, py)
-            m = min(d2s)
-            thr = (math.sqrt(m) + h) ** 2
-            idx = [i0 + k for k, d in enumerate(d2s) if d <= thr]
-            s, d2 = self._refine_runs(px, py, idx, lo, hi)
-            if self.closed:
+                j0, j1 = max(i0 - 1, 0), min(i1 + 1, ns - 1)
+                self._ensure_range(j0, j1)
+                d2s = [(x - px) ** 2 + (y - py) ** 2 for x, y in zip(X[j0:j1 + 1], Y[j0:j1 + 1])]
+            inner = d2s[i0 - j0:i1 - j0 + 1]
+            m = min(inner) if inner else min(d2s)
+            thr = (math.sqrt(m) + 0.5 * h) ** 2 * (1.0 + 1e-12)
+            idx = []
+            dd = []
+            for k, d in enumerate(d2s):
+                if d <= thr:
+                    idx.append(j0 + k)
+                    dd.append(d)
+            s, d2 = self._refine_runs(px, py, idx, dd, lo, hi)
+            if closed:
                 s_un = s if abs(s - s_hint) <= window + 1e-9 else (s + L if s < s_hint else s - L)
             else:
                 s_un = s
-            at_lo = s_un <= lo + 1e-9 and (self.closed or lo > 0.0)
-            at_hi = s_un >= hi - 1e-9 and (self.closed or hi < L)
+            at_lo = s_un <= lo + 1e-9 and (closed or lo > 0.0)
+            at_hi = s_un >= hi - 1e-9 and (closed or hi < L)
             if not (at_lo or at_hi):
                 return s, d2
             s_hint = s_un
