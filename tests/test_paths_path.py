@@ -216,6 +216,30 @@ def test_from_waypoints_passes_through_points():
     assert two.curvature(2.0) == pytest.approx(0.0, abs=1e-12)
 
 
+def test_waypoint_heading_is_unwrapped():
+    pts = [[10 * math.cos(a), 10 * math.sin(a)] for a in np.linspace(0, 2 * math.pi, 13)[:-1]]
+    ring = Path.from_waypoints(pts, closed=True)
+    s = np.linspace(0.0, ring.length, 3001)
+    h = ring.heading(s[:-1])
+    assert np.max(np.abs(np.diff(h))) < 0.01
+    assert ring.end_heading - ring.start_heading == pytest.approx(2 * math.pi, abs=1e-9)
+    assert ring.length == pytest.approx(2 * math.pi * 10, rel=2e-3)
+    np.testing.assert_allclose(ring.curvature(s), 0.1, rtol=0.05)
+    # one span turning by more than 180 deg keeps a continuous heading
+    hook = Path.from_waypoints([[0, 0], [10, 0], [10.5, 1], [9.5, 1], [20, 0]])
+    h = hook.heading(np.linspace(0, hook.length, 4001))
+    assert np.max(np.abs(np.diff(h))) < 0.5
+
+
+def test_extended_path():
+    a = Path.from_elements([Line(5.0), Arc(10.0, 1.0)], start=(1.0, 2.0), heading=0.5)
+    b = a.extended([LaneChange(14.0, 2.0)])
+    assert b.length == pytest.approx(a.length + b.elements[-1].arc_length)
+    np.testing.assert_allclose(b.position(np.linspace(0, a.length, 9)), a.position(np.linspace(0, a.length, 9)))
+    with pytest.raises(ValueError, match="closed"):
+        benchmark_path().extended([Line(1.0)])
+
+
 def test_sample_and_plot():
     path = benchmark_path()
     xy = path.sample(0.5)

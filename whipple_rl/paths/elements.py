@@ -220,6 +220,7 @@ class _Tabulated(Element):
     """
 
     t_end: float
+    _may_turn_back = True          # False where the tangent stays within +-90 deg (lane changes)
 
     def _init_geometry(self) -> None:
         """Arc length and end pose now (8-point Gauss-Legendre on ~1 m panels); the arc-length
@@ -235,7 +236,17 @@ class _Tabulated(Element):
         object.__setattr__(self, "_length", _gl_length(self._dr_arr, t_end, n))
         ex, ey = self._r(t_end)
         d1x, d1y = self._dr(t_end)
-        object.__setattr__(self, "_end_pose", (float(ex), float(ey), math.atan2(d1y, d1x)))
+        # the tangent angle, unwrapped along the curve (a spline span may turn by more than pi)
+        grid = None
+        if self._may_turn_back:
+            dense = np.linspace(0.0, t_end, 513)
+            dx, dy = self._dr_arr(dense)
+            theta = np.unwrap(np.arctan2(dy, dx))
+            if np.max(np.abs(theta)) > 0.5 * math.pi:
+                grid = (dense, theta)
+        object.__setattr__(self, "_theta_grid", grid)
+        end_theta = self._unwrap(t_end, math.atan2(d1y, d1x))
+        object.__setattr__(self, "_end_pose", (float(ex), float(ey), float(end_theta)))
         object.__setattr__(self, "_n_table", max(16, int(math.ceil(approx / _TABLE_STEP))))
 
     def __getattr__(self, name):
@@ -333,9 +344,18 @@ class _Tabulated(Element):
     def _xy(self, u):
         return self._r(self._t_of_u(u))
 
+    def _unwrap(self, t, angle):
+        """``angle`` (from atan2) + 2 pi k nearest to the unwrapped tangent angle at parameter t."""
+        grid = self._theta_grid
+        if grid is None:
+            return angle
+        ref = np.interp(t, grid[0], grid[1])
+        return angle + 2.0 * math.pi * np.round((ref - angle) / (2.0 * math.pi))
+
     def _theta(self, u):
-        dx, dy = self._dr(self._t_of_u(u))
-        return math.atan2(dy, dx)
+        t = self._t_of_u(u)
+        dx, dy = self._dr(t)
+        return float(self._unwrap(t, math.atan2(dy, dx)))
 
     def _kappa(self, u):
         t = self._t_of_u(u)
@@ -412,8 +432,9 @@ class _Tabulated(Element):
         return np.stack([x, y], axis=-1)
 
     def local_heading(self, u):
-        dx, dy = self._dr_arr(self.t_of_u(u))
-        return np.arctan2(dy, dx)
+        t = self.t_of_u(u)
+        dx, dy = self._dr_arr(t)
+        return self._unwrap(t, np.arctan2(dy, dx))
 
     def local_curvature(self, u):
         t = self.t_of_u(u)
@@ -472,6 +493,7 @@ class LaneChange(_Tabulated):
         object.__setattr__(self, "length", _check_positive("LaneChange", "length", self.length))
         object.__setattr__(self, "width", _check_finite("LaneChange", "width", self.width))
         L, W = self.length, self.width
+        object.__setattr__(self, "_may_turn_back", False)      # y(x): |heading| < 90 deg
         # y = a3 x^3 + a4 x^4 + a5 x^5
         object.__setattr__(self, "_a", (10.0 * W / L ** 3, -15.0 * W / L ** 4, 6.0 * W / L ** 5))
         object.__setattr__(self, "t_end", L)

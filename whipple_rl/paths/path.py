@@ -165,6 +165,14 @@ class Path:
             elements.append(CubicSegment((0.0, x1, x2, x3), (0.0, 0.0, y2, y3)))
         return cls(elements, start=start, heading=heading, closed=True if closed else False)
 
+    def extended(self, elements: Iterable[Element]) -> "Path":
+        """A new open path: this path's elements followed by ``elements`` (same start pose).
+        Element objects are shared, so their arc-length tables are not rebuilt."""
+        if self.closed:
+            raise ValueError("elements cannot be appended to a closed path")
+        return Path(self.elements + tuple(elements), start=self.start, heading=self.start_heading,
+                    closed=False)
+
     # -- element lookup ------------------------------------------------------------------------------
     def _wrap(self, s: float) -> float:
         return s % self.length if self.closed else s
