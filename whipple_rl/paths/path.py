@@ -20,7 +20,7 @@ from typing import Iterable, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .elements import CubicSegment, Element, Line
+from .elements import CubicSegment, Element
 
 __all__ = ["Path", "DEFAULT_WINDOW", "CLOSE_TOL"]
 
