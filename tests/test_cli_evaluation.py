@@ -165,3 +165,22 @@ def test_demo_without_lqr_uses_a_hand_written_policy(monkeypatch):
     spec, label, notices = choose_policy("pretrained" if not policies.PRETRAINED_PATH.is_file() else "nonsense")
     assert isinstance(spec, SteerIntoLeanPolicy) and label == "steer-into-lean"
     assert len(notices) == 2 and "LQR baseline is not available" in notices[1]
+
+
+def test_evaluate_a_run_folder_draws_its_training_curve(tmp_path):
+    ckpt = pytest.importorskip("whipple_rl.trainers.checkpoint")
+    agent = pytest.importorskip("whipple_rl.trainers.agent")
+    run = tmp_path / "prop-0"
+    module = agent.deterministic_actor(16, (8,))
+    rec = ckpt.deployed_record(module.net.state_dict(), n_obs=16, hidden=(8,), limit=float(np.radians(70)),
+                               settings="prop", preset="tiny", steps=100, seed=0, deployed_kind="last_unvalidated",
+                               curriculum_complete=False, validation_error=None)
+    ckpt.atomic_torch_save(rec, run / ckpt.DEPLOYED_NAME)
+    vals = [{"step": 4000 * (i + 1), "part": 1 + i // 2, "mean_error": 0.4 - 0.05 * i} for i in range(6)]
+    (run / "summary.json").write_text(json.dumps({"validations": vals}))
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--policy", str(run), "--paths", "random", "--speeds", "4", "--random-duration", "1",
+                 "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    _png(out / "training_prop-0.png")
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["policies"][0]["label"] == "prop-0" and metrics["policies"][0]["settings"] == "prop"
