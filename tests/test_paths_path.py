@@ -138,6 +138,17 @@ def test_far_point_gets_the_global_nearest_point():
     assert s == pytest.approx(50.0 + 5.0 * math.pi, abs=1e-9)
 
 
+def test_global_search_near_the_start_stays_local_and_exact():
+    """At a reset the rider is at the start of a fresh 1000 m path: the global search must not
+    compute the whole path (cost), and must still be exact."""
+    path = random_path(21)
+    q = path.position(3.0) + np.array([0.3, -0.4])
+    s = path.project(q)
+    assert sum(path._block_done) < len(path._block_done) // 4
+    _, d_brute = _brute(path, q, 0.0, path.length, 400001)
+    assert float(np.hypot(*(path.position(s) - q))) == pytest.approx(d_brute, abs=1e-6)
+
+
 def test_hint_window_follows_a_rider_that_moved_far():
     path = random_path(3, min_length=300.0)
     st = 150.0

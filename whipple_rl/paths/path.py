@@ -293,6 +293,7 @@ class Path:
         self._sx_list = [0.0] * self._ns
         self._sy_list = [0.0] * self._ns
         self._sx = self._sy = None            # numpy copies once all blocks are done
+        self._ends = None                     # element end points, for the global search
 
     def _ensure_block(self, b: int) -> None:
         i0 = b * _BLOCK
@@ -382,14 +383,53 @@ class Path:
             i = j + 1
         return best
 
+    def _candidate_samples(self, px: float, py: float) -> np.ndarray:
+        """Indices of the samples on (or next to) the elements that can hold the nearest point.
+
+        A point of an element of arc length l with ends A, B is at least (|q-A| + |q-B| - l) / 2
+        from q (triangle inequality), and the element ends are path points: elements whose bound
+        exceeds the nearest end's distance are skipped, so that a global search near the start of
+        a long fresh path does not compute all its samples (nor build all its tables)."""
+        if self._ends is None:
+            xy = np.array([(p[0], p[1]) for p in self._poses] + [tuple(self.end)])
+            self._ends = (xy[:-1], xy[1:], np.array([e.arc_length for e in self.elements]))
+        A, B, ell = self._ends
+        dA = np.hypot(A[:, 0] - px, A[:, 1] - py)
+        dB = np.hypot(B[:, 0] - px, B[:, 1] - py)
+        ub = min(float(dA.min()), float(dB.min()))
+        keep = np.flatnonzero(0.5 * (dA + dB - ell) <= ub + 1e-9)
+        h = self._h
+        lo = np.floor(self.element_starts[keep] / h).astype(np.int64) - 1
+        hi = np.ceil((self.element_starts[keep] + ell[keep]) / h).astype(np.int64) + 1
+        if self.closed:
+            idx = np.unique(np.concatenate([np.arange(a, b + 1) for a, b in zip(lo, hi)]) % self._ns)
+        else:
+            idx = np.unique(np.clip(np.concatenate([np.arange(a, b + 1) for a, b in zip(lo, hi)]),
+                                    0, self._ns - 1))
+        return idx
+
     def _project_global(self, px: float, py: float) -> Tuple[float, float]:
-        sx, sy = self._all_samples()
+        cand = self._candidate_samples(px, py)
+        if len(cand) > self._ns // 2:
+            sx, sy = self._all_samples()
+            sx, sy = sx[cand], sy[cand]
+        else:
+            done = self._block_done
+            for b in np.unique(cand // _BLOCK).tolist():
+                if not done[b]:
+                    self._ensure_block(b)
+            X, Y = self._sx_list, self._sy_list
+            cl = cand.tolist()
+            sx = np.array([X[i] for i in cl])
+            sy = np.array([Y[i] for i in cl])
         d2 = (sx - px) ** 2 + (sy - py) ** 2
         m = float(np.min(d2))
         thr = (math.sqrt(m) + 0.5 * self._h) ** 2 * (1.0 + 1e-12)
-        idx = np.flatnonzero(d2 <= thr)
+        sel = np.flatnonzero(d2 <= thr)
+        idx = cand[sel]
+        d2 = d2[sel]
         lo, hi = (-self.length, 2.0 * self.length) if self.closed else (0.0, self.length)
-        s, d2b = self._refine_runs(px, py, idx.tolist(), d2[idx].tolist(), lo, hi)
+        s, d2b = self._refine_runs(px, py, idx.tolist(), d2.tolist(), lo, hi)
         if self.closed and s >= self.length:
             s -= self.length
         return s, d2b
