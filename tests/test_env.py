@@ -10,7 +10,8 @@ from torchrl.envs import ParallelEnv, SerialEnv
 from torchrl.envs.utils import check_env_specs
 
 from whipple_rl.bicycle import minimal_state
-from whipple_rl.envs import ETA_ROLL, ETA_Y, ResetRanges, WhippleBicycleEnv, make_env
+from whipple_rl.envs import (ETA_ROLL, ETA_Y, TRAINING_KEYS, ResetRanges, WhippleBicycleEnv, make_env,
+                             make_parallel_env)
 from whipple_rl.paths import Line, Path
 from whipple_rl.settings import SETTINGS, feature_names
 
@@ -96,9 +97,13 @@ def test_serial_and_parallel_rollouts():
     penv.close()
 
 
-def test_curriculum_ranges_reach_both_parallel_workers():
-    penv = ParallelEnv(2, functools.partial(make_env, "prop"), mp_start_method="fork")
-    penv.set_seed(0)
+@pytest.mark.parametrize("polite", [False, True])
+def test_curriculum_ranges_reach_both_parallel_workers(polite):
+    if polite:
+        penv = make_parallel_env(2, "prop", seed=0, keys=TRAINING_KEYS + ("speed",))
+    else:
+        penv = ParallelEnv(2, functools.partial(make_env, "prop"), mp_start_method="fork")
+        penv.set_seed(0)
     td = penv.reset()
     assert torch.allclose(td["speed"], torch.full((2, 1), 4.0), atol=1e-4)  # part 1: v = 4 m/s
     ranges = ResetRanges.for_part(4).replace(speed=(6.5, 6.5))
@@ -107,7 +112,16 @@ def test_curriculum_ranges_reach_both_parallel_workers():
     assert got == [ranges, ranges]
     td = penv.reset()
     assert torch.allclose(td["speed"], torch.full((2, 1), 6.5), atol=1e-4)
+    r = penv.rollout(3, break_when_any_done=False)
+    assert r["next", "observation"].shape == (2, 3, 16) and r["next", "t0"].shape == (2, 3, 1)
     penv.close()
+
+
+def test_training_keys_only():
+    env = make_env("prop", seed=0, keys=TRAINING_KEYS)
+    check_env_specs(env)
+    td = env.rollout(2)
+    assert set(td["next"].keys()) == set(TRAINING_KEYS) | {"reward", "done", "terminated", "truncated"}
 
 
 def test_reset_options_reference_at_path_start_and_set_reset_options():

@@ -2,7 +2,9 @@
 
 ``env_steps_per_s``: ``make_env("prop")`` stepped with ``step_and_maybe_reset`` (what a collector does),
 one process, constant steering action, speed 5 m/s, random paths (resets included).
-``parallel_env_steps_per_s``: the same in a ``ParallelEnv`` with 2 workers (total steps per second).
+``parallel_env_steps_per_s``: the same in a ``ParallelEnv`` with 2 workers (``make_parallel_env``, whose
+parent sleeps between polls instead of spinning), total steps per second; in the full run also
+``parallel_env_steps_per_s_spinning`` for TorchRL's stock ParallelEnv (its parent spin-polls).
 Ratios: ``env_overhead_ratio`` = env_steps_per_s / control_steps_per_s (bicycle section, same run;
 target >= 0.8) and ``parallel_speedup`` = parallel_env_steps_per_s / env_steps_per_s (target >= 1.6).
 """
@@ -41,14 +43,17 @@ def measure_env(n_steps: int = 1000, settings: str = "prop", seed: int = 0) -> f
     return n_steps / dt
 
 
-def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = "prop", seed: int = 0) -> float:
-    """Total steps per second of a ParallelEnv(num_workers) of transformed envs (n_steps per worker)."""
+def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = "prop", seed: int = 0,
+                     polite: bool = True) -> float:
+    """Total steps per second of a ParallelEnv(num_workers) of transformed envs (n_steps per worker);
+    ``polite=False``: TorchRL's stock ParallelEnv."""
     from torchrl.envs import ParallelEnv
 
     from .factory import make_env
+    from .parallel import PoliteParallelEnv
 
-    penv = ParallelEnv(num_workers, functools.partial(make_env, settings, speed=BENCH_SPEED),
-                       mp_start_method="fork")
+    cls = PoliteParallelEnv if polite else ParallelEnv
+    penv = cls(num_workers, functools.partial(make_env, settings, speed=BENCH_SPEED), mp_start_method="fork")
     try:
         penv.set_seed(seed)
         dt = _loop(penv, n_steps, torch.zeros(num_workers, 1))
@@ -65,6 +70,8 @@ def run(quick: bool = False, context: Optional[dict] = None) -> dict:
     parallel = measure_parallel(n)
     out = {"env_steps_per_s": single, "parallel_env_steps_per_s": parallel,
            "parallel_speedup": parallel / single}
+    if not quick:
+        out["parallel_env_steps_per_s_spinning"] = measure_parallel(n, polite=False)
     control = (context or {}).get("control_steps_per_s")
     if control:
         out["env_overhead_ratio"] = single / float(control)

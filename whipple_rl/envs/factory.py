@@ -6,7 +6,7 @@ from typing import Optional
 from torchrl.envs import Compose, TransformedEnv
 
 from ..settings import Settings, get_settings
-from ..transforms import ObservationVector, PathFollowingReward, PathPreview, YawUnitVector
+from ..transforms import KeepKeys, ObservationVector, PathFollowingReward, PathPreview, YawUnitVector
 from .env import ETA_ROLL, ETA_Y, WhippleBicycleEnv
 
 
@@ -23,16 +23,27 @@ def make_transforms(settings: "str | Settings" = "prop", eta_y: float = ETA_Y, e
     return Compose(*transforms)
 
 
+#: The keys a trainer needs (``make_env(..., keys=TRAINING_KEYS)``): the observation, the distance t0
+#: of the validation error, the episode-window counters and the failure flag (plus reward and dones).
+TRAINING_KEYS = ("observation", "t0", "ride_step", "window_step", "window_end", "window_full",
+                 "full_windows", "solver_failed")
+
+
 def make_env(settings: "str | Settings" = "prop", seed: Optional[int] = None, path=None,
-             speed: Optional[float] = None, **overrides) -> TransformedEnv:
+             speed: Optional[float] = None, keys=None, **overrides) -> TransformedEnv:
     """The Whipple bicycle env with the transforms of ``settings`` ("prop", "alt1" .. "alt5").
 
+    ``keys``: None keeps every key (docs/environment.md); a sequence (e.g. ``TRAINING_KEYS``) keeps
+    only those (and reward and the done flags), which makes ParallelEnv and collector copies cheaper.
     ``path``, ``speed`` and ``overrides`` (initial_state, max_episode_steps, ranges, params, config,
     eta_y, eta_roll, n_max, n_min, device) go to ``WhippleBicycleEnv``. ``env.settings`` is the Settings.
     The result's "observation" is the paper's state vector (16 values, 15 for alt1).
     """
     s = get_settings(settings)
     base = WhippleBicycleEnv(path=path, speed=speed, seed=seed, **overrides)
-    env = TransformedEnv(base, make_transforms(s, eta_y=base.eta_y, eta_roll=base.eta_roll))
+    transforms = make_transforms(s, eta_y=base.eta_y, eta_roll=base.eta_roll)
+    if keys is not None:
+        transforms.append(KeepKeys(keys))
+    env = TransformedEnv(base, transforms)
     env.settings = s
     return env

@@ -1,0 +1,10 @@
+"""The envs section of `whipple-rl bench` runs and reports its numbers (quick mode)."""
+from whipple_rl.envs import bench
+
+
+def test_bench_quick_reports_rates_and_ratios():
+    out = bench.run(quick=True, context={"control_steps_per_s": 800.0})
+    assert out["env_steps_per_s"] > 0 and out["parallel_env_steps_per_s"] > 0
+    assert out["parallel_speedup"] == out["parallel_env_steps_per_s"] / out["env_steps_per_s"]
+    assert out["env_overhead_ratio"] == out["env_steps_per_s"] / 800.0
+    assert all(isinstance(v, float) for v in out.values())
