@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import time as _time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -125,7 +125,8 @@ def _failure_from_step(nxt, eta_y: float, eta_roll: float) -> str:
 
 def ride(policy, path, speed: float, duration: float | None = None, settings: str | None = None,
          label: str | None = None, path_name: str | None = None, max_time: float | None = None,
-         record_ode2: bool = False, until_s: float | None = None) -> RideResult:
+         record_ode2: bool = False, until_s: float | None = None,
+         on_steps: Callable[[int], None] | None = None) -> RideResult:
     """Ride ``policy`` along ``path`` at ``speed`` (m/s) from the path's start in the reference configuration.
 
     policy: a policy object or anything ``load_policy`` accepts ("lqr", a file, a run folder).
@@ -135,6 +136,8 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
     max_time: safety limit in s for ``duration=None`` (default: 3 x path length / speed + 30 s).
     record_ode2: also record Exudyn's ODE2 coordinates per control step (for a solution file).
     until_s: end the ride (completed) once P_P0 has travelled this arc length (m) along the path.
+    on_steps: called with the number of control steps made since its last call (every 25 steps
+    and at the end), e.g. to drive a progress bar.
     The ride ends early when the bicycle fails: |roll| > 45 deg (``"roll"``), d(P, P_P0) > 3.5 m
     (``"distance"``), a solver failure (``"solver"``), or when the policy raises or returns a
     non-finite angle (``"policy: ..."``).
@@ -238,7 +241,11 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
                 break
             if t_now >= max_time:
                 break
+        if on_steps is not None and len(rows_act) % 25 == 0:
+            on_steps(25)
         td = nxt   # the next step's input: its observations (step_mdp without the copying)
+    if on_steps is not None and len(rows_act) % 25:
+        on_steps(len(rows_act) % 25)
     rows_act.append(float("nan"))
     wall = _time.perf_counter() - start
     clip_count = int(nxt["clip_count"].item()) - (clip0 or 0) if clip0 is not None else 0

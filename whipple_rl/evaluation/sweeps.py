@@ -72,8 +72,11 @@ def _policy_for(job: RideJob):
     return load_policy(job.policy, settings=job.settings)
 
 
-def run_job(job: RideJob, speed_index: int = 0) -> dict:
-    """Ride one job; returns its result row (with ``"result"``: the RideResult when ``keep_result``)."""
+def run_job(job: RideJob, speed_index: int = 0, on_steps=None) -> dict:
+    """Ride one job; returns its result row (with ``"result"``: the RideResult when ``keep_result``).
+
+    on_steps: progress callback, see :func:`~whipple_rl.evaluation.rides.ride`.
+    """
     from whipple_rl.evaluation.rides import ride
     from whipple_rl.paths import benchmark_path
 
@@ -86,7 +89,7 @@ def run_job(job: RideJob, speed_index: int = 0) -> dict:
         path = random_eval_path(job.seed, speed_index, job.repeat, duration=duration,
                                 max_speed=max(7.0, job.speed))
     result = ride(policy, path, job.speed, duration=duration, settings=job.settings, label=job.label,
-                  path_name=job.path)
+                  path_name=job.path, on_steps=on_steps)
     row = {"path": job.path, "speed": job.speed, "policy": job.label, "mean_distance": result.mean_distance,
            "max_distance": result.max_distance, "failed": result.failed,
            "failure_reason": result.failure_reason, "steps": result.steps, "ride_time_s": float(result.t[-1]),
@@ -98,12 +101,23 @@ def run_job(job: RideJob, speed_index: int = 0) -> dict:
     return row
 
 
+# progress of rides in worker processes: control steps made, sent through a queue
+_PROGRESS_QUEUE = None
+
+
+def _send_steps(n: int) -> None:
+    if _PROGRESS_QUEUE is not None:
+        _PROGRESS_QUEUE.put(int(n))
+
+
 def _run_indexed(args):
     job, speed_index = args
-    return run_job(job, speed_index)
+    return run_job(job, speed_index, on_steps=_send_steps if _PROGRESS_QUEUE is not None else None)
 
 
-def _init_worker() -> None:
+def _init_worker(queue=None) -> None:
+    global _PROGRESS_QUEUE
+    _PROGRESS_QUEUE = queue
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("MPLBACKEND", "Agg")
     try:
@@ -114,11 +128,15 @@ def _init_worker() -> None:
         pass
 
 
-def _expected_cost(job: RideJob) -> float:
-    """Rough control steps of a job (to start the longest rides first)."""
-    if job.path == "benchmark":
-        return 1.0e4 / job.speed
-    return (job.duration or RANDOM_DURATION) / 0.05
+def expected_steps(job: RideJob, benchmark_length: float | None = None) -> int:
+    """Control steps a job takes if the bicycle does not fail (for progress bars and scheduling)."""
+    if job.path == "benchmark" and job.duration is None:
+        if benchmark_length is None:
+            from whipple_rl.paths import benchmark_path
+
+            benchmark_length = benchmark_path().length
+        return int(math.ceil(benchmark_length / job.speed / 0.05))
+    return int(math.ceil((job.duration if job.duration is not None else RANDOM_DURATION) / 0.05))
 
 
 def make_jobs(policies: Sequence[Any], speeds: Iterable[float] = DEFAULT_SPEEDS,
@@ -166,36 +184,70 @@ def sweep(policies: Sequence[Any], speeds: Iterable[float] = DEFAULT_SPEEDS, pat
     if workers is None:
         workers = min(2, os.cpu_count() or 1)
     workers = max(1, min(int(workers), len(jobs)))
+    rows: list[dict | None] = [None] * len(jobs)
+    bench_length = None
+    if any(j.path == "benchmark" for j, _ in jobs):
+        from whipple_rl.paths import benchmark_path
+
+        bench_length = benchmark_path().length
+    expected = [expected_steps(j, bench_length) for j, _ in jobs]
     bar = None
     if progress is True:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=len(jobs), desc="rides", unit="ride")
+        bar = tqdm(total=sum(expected), desc=f"{len(jobs)} rides", unit="step", unit_scale=True)
+    counted = [0] * len(jobs)
 
-    def done(row):
+    def steps_done(k: int, n: int) -> None:
         if bar is not None:
-            bar.update(1)
+            n = max(0, min(n, expected[k] - counted[k]))   # a ride never counts past its expected steps
+            counted[k] += n
+            bar.update(n)
+
+    def done(k: int) -> None:
+        row = rows[k]
+        if bar is not None:
+            bar.update(expected[k] - counted[k])   # a failed ride ends early: count the rest
+            counted[k] = expected[k]
             bar.set_postfix_str(f"{row['policy'][-20:]} {row['path']} {row['speed']:g} m/s")
         elif callable(progress):
             progress(row)
 
-    rows: list[dict | None] = [None] * len(jobs)
     try:
         if workers == 1:
             for k, job in enumerate(jobs):
-                rows[k] = _run_indexed(job)
-                done(rows[k])
+                cb = (lambda n, k=k: steps_done(k, n)) if bar is not None else None
+                rows[k] = run_job(job[0], job[1], on_steps=cb)
+                done(k)
         else:
             import multiprocessing as mp
+            from concurrent.futures import FIRST_COMPLETED, wait
 
-            order = sorted(range(len(jobs)), key=lambda k: -_expected_cost(jobs[k][0]))
-            with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                     initializer=_init_worker) as pool:
+            ctx = mp.get_context("spawn")
+            queue = ctx.Queue() if bar is not None else None
+            order = sorted(range(len(jobs)), key=lambda k: -expected[k])
+            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
+                                     initargs=(queue,)) as pool:
                 futures = {pool.submit(_run_indexed, jobs[k]): k for k in order}
-                for fut in as_completed(futures):
-                    k = futures[fut]
-                    rows[k] = fut.result()
-                    done(rows[k])
+                pending = set(futures)
+                total = sum(expected)
+                while pending:
+                    finished, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+                    if queue is not None:   # steps made in the workers (capped at the total)
+                        n = 0
+                        while not queue.empty():
+                            n += queue.get_nowait()
+                        bar.update(max(0, min(n, total - bar.n)))
+                    for fut in finished:
+                        k = futures[fut]
+                        rows[k] = fut.result()
+                        if bar is not None:   # a failed ride ends early: count the steps it did not make
+                            bar.update(max(0, min(expected[k] - int(rows[k]["steps"]), total - bar.n)))
+                            bar.set_postfix_str(f"{rows[k]['policy'][-20:]} {rows[k]['path']} {rows[k]['speed']:g} m/s")
+                        elif callable(progress):
+                            progress(rows[k])
+            if bar is not None:
+                bar.update(max(0, sum(expected) - bar.n))
     finally:
         if bar is not None:
             bar.close()
