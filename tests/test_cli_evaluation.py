@@ -62,13 +62,14 @@ def test_evaluate_in_a_process_pool_on_the_benchmark(tiny_policy, tmp_path, caps
     """The untrained tiny policy falls early on the benchmark path: a short ride, marked failed."""
     out = tmp_path / "eval"
     rc = main(["evaluate", "--policy", str(tiny_policy), "--paths", "benchmark", "--speeds", "3,5",
-               "--out", str(out), "--workers", "2", "--no-progress"])
+               "--out", str(out), "--workers", "2"])     # with the progress bar fed by the workers
     assert rc == 0
     rows = json.loads((out / "metrics.json").read_text())["results"]
     assert [r["speed"] for r in rows] == [3.0, 5.0]
     assert all(r["failed"] and r["failure_reason"] in ("roll", "distance") for r in rows)
     _png(out / "T_over_speed_benchmark.png")
-    assert "tiny" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "tiny" in captured.out and "2 rides" in captured.err
 
 
 @pytest.mark.parametrize("args, message", [
