@@ -148,3 +148,12 @@ def test_split_policy_list():
     assert split_policy_list("a.pt, lqr") == ["a.pt", "lqr"]
     with pytest.raises(ValueError):
         split_policy_list("a.pt,,lqr")
+
+
+def test_metadata_with_numpy_values_and_bad_values(tmp_path):
+    path = export_policy(TinyActor(), "prop", tmp_path / "p.pt",
+                         {"steps": np.int64(12), "error": np.float32(0.25), "where": tmp_path})
+    meta = read_policy_metadata(path)
+    assert meta["training_steps"] == 12 and meta["error"] == pytest.approx(0.25) and meta["where"] == str(tmp_path)
+    with pytest.raises(ValueError, match="JSON"):
+        export_policy(TinyActor(), "prop", tmp_path / "q.pt", {"module": TinyActor()})

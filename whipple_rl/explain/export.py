@@ -28,6 +28,19 @@ FORMAT_VERSION = 1
 DEFAULT_ACTION_BOUND = float(np.radians(70.0))
 
 
+def _json_default(obj):
+    """numpy scalars/arrays, paths and tuples-like values in metadata -> JSON values."""
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (os.PathLike,)):
+        return os.fspath(obj)
+    if isinstance(obj, (set, frozenset)):
+        return sorted(obj)
+    raise TypeError(f"metadata value of type {type(obj).__name__} is not JSON-serialisable: {obj!r}")
+
+
 class PolicyFormatError(ValueError):
     """A file is not a whipple-rl policy file (or a damaged one)."""
 
@@ -85,8 +98,8 @@ def export_policy(
     if meta.get("training_steps") is None:   # the trainer's metadata calls it "steps"
         meta["training_steps"] = meta.get("steps")
     try:
-        meta_json = json.dumps(meta, indent=1, sort_keys=True)
-    except TypeError as exc:
+        meta_json = json.dumps(meta, indent=1, sort_keys=True, default=_json_default)
+    except (TypeError, ValueError) as exc:
         raise ValueError(f"metadata must be JSON-serialisable: {exc}") from exc
 
     wrapper = _batch_actor(module).eval()
