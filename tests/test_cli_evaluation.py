@@ -53,8 +53,10 @@ def test_evaluate_json_and_figures(tiny_policy, tmp_path, capsys):
         means = [r["mean_distance"] for r in rows if r["speed"] == v]
         assert T[("random", v)]["T"] == pytest.approx(np.mean(means), abs=1e-5)
         assert T[("random", v)]["n_agents"] == 2
+    by_settings = {(t["settings"], t["speed"]): t for t in written["T_by_settings"]}
+    assert by_settings[("prop", 4.0)]["T"] == pytest.approx(T[("random", 4.0)]["T"])   # both are prop agents
     for name in ("T_over_speed_random.png", "T_over_speed_random_all_agents.png", "distances_tiny_random.png",
-                 "distances_lqr_random.png"):
+                 "distances_lqr_random.png", "T_over_speed_random_by_settings.png"):
         _png(out / name)
 
 

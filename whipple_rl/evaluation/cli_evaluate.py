@@ -54,9 +54,14 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
                  workers=workers, progress=progress, random_duration=random_duration)
     wall = time.perf_counter() - start
     rows = rows_without_results(rows)
+    by_settings: dict[str, list[str]] = {}
+    for d in described:   # agents trained with the same settings form one T(v) curve
+        by_settings.setdefault(d["settings"], []).append(d["label"])
     metrics = {
         "results": rows,
         "T": [a.as_dict() for a in aggregate_T(rows)],
+        "T_by_settings": [dict(a.as_dict(), settings=name) for name, members in by_settings.items()
+                          for a in aggregate_T(rows, policies=members)],
         "summary": policy_summary(rows),
         "policies": described,
         "speeds": speeds, "paths": paths, "seed": seed, "n_random": n_random, "random_duration_s": random_duration,
@@ -66,19 +71,23 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if figures:
-        written = write_sweep_figures(rows, out, labels, paths)
+        written = write_sweep_figures(rows, out, labels, paths, by_settings)
         written += write_training_figures(policies, labels, out)
         metrics["figures"] = [str(p) for p in written]
     write_json(metrics, out / "metrics.json")
     return metrics
 
 
-def write_sweep_figures(rows, out, labels, paths):
+def write_sweep_figures(rows, out, labels, paths, by_settings=None):
     from whipple_rl.evaluation.figures import plot_distances_over_speed, plot_T_over_speed
 
     written = []
     for kind in paths:
         written.append(plot_T_over_speed(rows, out / f"T_over_speed_{kind}.png", path_kind=kind))
+        if by_settings and len(by_settings) < len(labels):   # several agents per settings
+            groups = {f"{name} ({len(m)} agents)": m for name, m in by_settings.items()}
+            written.append(plot_T_over_speed(rows, out / f"T_over_speed_{kind}_by_settings.png", path_kind=kind,
+                                             groups=groups, title=f"T(v) per settings on {kind} paths"))
         if len(labels) > 1:  # T(v) over all agents together
             written.append(plot_T_over_speed(rows, out / f"T_over_speed_{kind}_all_agents.png", path_kind=kind,
                                              groups={f"all {len(labels)} agents": list(labels)},
