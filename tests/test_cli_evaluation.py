@@ -146,12 +146,13 @@ def test_demo_falls_back_to_lqr(tmp_path, capsys):
     if PRETRAINED_PATH.is_file():
         pytest.skip("an agent is shipped")
     out = tmp_path / "demo"
-    assert main(["demo", "--speeds", "6", "--out", str(out), "--workers", "1"]) == 0
+    assert main(["demo", "--speeds", "6", "--duration", "15", "--out", str(out), "--workers", "1"]) == 0
     text = capsys.readouterr().out
     assert "no trained agent is shipped yet" in text and "lqr" in text
     assert "6.00" in text and "mean dist" in text
     record = json.loads((out / "demo.json").read_text())
     assert record["policy"] == "lqr" and len(record["results"]) == 1
+    assert record["results"][0]["steps"] == 300 or record["results"][0]["failed"]
     for name in ("distances_over_speed.png", "ride_over_arclength_6.png", "trajectory_6.png"):
         _png(out / name)
 

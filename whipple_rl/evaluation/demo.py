@@ -18,6 +18,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--speeds", default=DEMO_SPEEDS, help=f"speeds in m/s (default: {DEMO_SPEEDS})")
     parser.add_argument("--out", default="whipple-rl-demo", help="output folder (default: ./whipple-rl-demo)")
     parser.add_argument("--workers", type=int, default=None, help="processes (default: 2)")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="ride only the first DURATION s of the path (default: once around)")
 
 
 def choose_policy(spec: str):
@@ -45,7 +47,8 @@ def choose_policy(spec: str):
         return SteerIntoLeanPolicy(), "steer-into-lean", notices
 
 
-def demo(policy="pretrained", speeds=DEMO_SPEEDS, out="whipple-rl-demo", workers=None, progress=True) -> dict:
+def demo(policy="pretrained", speeds=DEMO_SPEEDS, out="whipple-rl-demo", workers=None, progress=True,
+         duration=None) -> dict:
     """Ride, print the table, write figures and ``demo.json``; returns the record."""
     from pathlib import Path
 
@@ -58,10 +61,13 @@ def demo(policy="pretrained", speeds=DEMO_SPEEDS, out="whipple-rl-demo", workers
     for n in notices:
         print(n)
     start = time.perf_counter()
+    if duration is not None and not duration > 0:
+        raise ValueError(f"duration must be > 0 s, got {duration!r}")
     rows = sweep([spec], speeds, ["benchmark"], labels=[label], workers=workers, progress=progress,
-                 keep_results=True)
+                 keep_results=True, benchmark_duration=duration)
     wall = time.perf_counter() - start
-    print(f"\n{label} on the benchmark path ({rows[0]['result'].path.length:.0f} m, once around):")
+    how = "once around" if duration is None else f"the first {duration:g} s"
+    print(f"\n{label} on the benchmark path ({rows[0]['result'].path.length:.0f} m, {how}):")
     print(f"{'speed (m/s)':>11}  {'mean dist (m)':>13}  {'max dist (m)':>12}  {'failed':>6}")
     for r in rows:
         failed = f"yes: {r['failure_reason']}" if r["failed"] else "no"
@@ -84,7 +90,7 @@ def demo(policy="pretrained", speeds=DEMO_SPEEDS, out="whipple-rl-demo", workers
 
 def run(args) -> int:
     try:
-        demo(args.policy, args.speeds, args.out, workers=args.workers)
+        demo(args.policy, args.speeds, args.out, workers=args.workers, duration=args.duration)
     except ValueError as exc:
         eprint(f"error: {exc}")
         return 2

@@ -142,7 +142,8 @@ def expected_steps(job: RideJob, benchmark_length: float | None = None) -> int:
 def make_jobs(policies: Sequence[Any], speeds: Iterable[float] = DEFAULT_SPEEDS,
               paths: Sequence[str] = PATH_KINDS, labels: Sequence[str] | None = None, seed: int = 0,
               n_random: int = 1, settings: str | None = None, keep_results: bool = False,
-              random_duration: float = RANDOM_DURATION) -> list[tuple[RideJob, int]]:
+              random_duration: float = RANDOM_DURATION,
+              benchmark_duration: float | None = None) -> list[tuple[RideJob, int]]:
     """The (job, speed index) pairs of a sweep, in a stable order (policy, path, speed, repeat)."""
     speeds = [check_speed(v) for v in speeds]
     paths = parse_path_kinds(paths)
@@ -163,7 +164,7 @@ def make_jobs(policies: Sequence[Any], speeds: Iterable[float] = DEFAULT_SPEEDS,
                 for r in repeats:
                     jobs.append((RideJob(policy=policy, label=str(label), path=kind, speed=v, seed=int(seed),
                                          repeat=r, settings=settings,
-                                         duration=random_duration if kind == "random" else None,
+                                         duration=random_duration if kind == "random" else benchmark_duration,
                                          keep_result=keep_results), i))
     return jobs
 
@@ -171,16 +172,18 @@ def make_jobs(policies: Sequence[Any], speeds: Iterable[float] = DEFAULT_SPEEDS,
 def sweep(policies: Sequence[Any], speeds: Iterable[float] = DEFAULT_SPEEDS, paths: Sequence[str] = PATH_KINDS,
           labels: Sequence[str] | None = None, seed: int = 0, n_random: int = 1, settings: str | None = None,
           workers: int | None = None, progress: bool | Callable | None = None, keep_results: bool = False,
-          random_duration: float = RANDOM_DURATION) -> list[dict]:
+          random_duration: float = RANDOM_DURATION, benchmark_duration: float | None = None) -> list[dict]:
     """Ride every policy at every speed on every path kind; returns the result rows.
 
     policies: specs for ``load_policy`` (strings load once per worker) or policy objects (must pickle
     for ``workers > 1``). workers: processes (default: ``min(2, os.cpu_count())``; 1 = in this
     process). progress: True for a tqdm bar, or a callable called with each finished row.
+    random_duration: s per random ride; benchmark_duration: s per benchmark ride (None: once around).
     Rows come back in the order of :func:`make_jobs`.
     """
     jobs = make_jobs(policies, speeds, paths, labels=labels, seed=seed, n_random=n_random, settings=settings,
-                     keep_results=keep_results, random_duration=random_duration)
+                     keep_results=keep_results, random_duration=random_duration,
+                     benchmark_duration=benchmark_duration)
     if workers is None:
         workers = min(2, os.cpu_count() or 1)
     workers = max(1, min(int(workers), len(jobs)))
