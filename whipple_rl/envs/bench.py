@@ -1,12 +1,18 @@
 """Benchmark section of ``whipple-rl bench``: throughput of the transformed env, one and two processes.
 
-``env_steps_per_s``: ``make_env("prop")`` stepped with ``step_and_maybe_reset`` (what a collector does),
-one process, constant steering action, speed 5 m/s, random paths (resets included).
-``parallel_env_steps_per_s``: the same in a ``ParallelEnv`` with 2 workers (``make_parallel_env``, whose
-parent sleeps between polls instead of spinning), total steps per second; in the full run also
-``parallel_env_steps_per_s_spinning`` for TorchRL's stock ParallelEnv (its parent spin-polls).
-Ratios: ``env_overhead_ratio`` = env_steps_per_s / control_steps_per_s (bicycle section, same run;
-target >= 0.8) and ``parallel_speedup`` = parallel_env_steps_per_s / env_steps_per_s (target >= 1.6).
+``env_steps_per_s``: ``make_env("prop")`` (every key) stepped with ``step_and_maybe_reset`` (what a
+collector does), one process, speed 5 m/s, random paths of curriculum part 1, steered by a simple
+lean controller that follows them (so rides are long, as with a trained agent; the policy's time is
+not counted, resets are). ``env_sim_share``: the part of that time spent in ``BicycleSimulation.step``
+(1 - wrapper overhead). ``env_sim_steps_per_s``: the bare simulation, balanced by the same controller,
+measured in chunks alternating with the env's so that a changing machine load hits both alike;
+``env_vs_sim_ratio`` = env / bare simulation.
+``env_overhead_ratio`` = env_steps_per_s / ``control_steps_per_s`` of the bicycle section (when that
+section ran before this one; target >= 0.8).
+``env_training_keys_steps_per_s``: the same env with ``keys=TRAINING_KEYS``.
+``parallel_env_steps_per_s``: ``make_parallel_env(2)`` (ParallelEnv whose parent sleeps between polls),
+total steps per second of both workers; ``parallel_speedup`` = parallel / single (target >= 1.6);
+full run only: ``parallel_env_steps_per_s_spinning`` for TorchRL's stock ParallelEnv.
 """
 from __future__ import annotations
 
@@ -19,32 +25,113 @@ import torch
 BENCH_SPEED = 5.0  # m/s, self-stable: the uncontrolled bicycle stays up, so rides are long
 
 
-def _loop(env, n_steps: int, action: torch.Tensor) -> float:
-    """Seconds for n_steps of step_and_maybe_reset after one warm-up reset and step."""
-    td = env.reset()
-    td.set("action", action.clone())
-    _, td = env.step_and_maybe_reset(td)
-    t0 = time.perf_counter()
-    for _ in range(n_steps):
-        td.set("action", action.clone())
-        _, td = env.step_and_maybe_reset(td)
-    return time.perf_counter() - t0
+def lean_steer(roll, roll_rate, lateral):
+    """Steering set angle (rad) of a simple path follower: lean towards the preview point ``lateral``
+    (t_P2, m, positive left) and steer into the lean. Works on floats and tensors."""
+    clamp = torch.clamp if torch.is_tensor(roll) else (lambda x, a, b: min(b, max(a, x)))
+    roll_ref = clamp(-0.1 * lateral, -0.3, 0.3)
+    return clamp(-3.0 * (roll - roll_ref) - 0.5 * roll_rate, -1.2, 1.2)
 
 
-def measure_env(n_steps: int = 1000, settings: str = "prop", seed: int = 0) -> float:
+def _policy(obs: torch.Tensor) -> torch.Tensor:
+    """lean_steer on prop observations [x, y, cos, sin, roll, steer, thR, thF, roll_rate, ..., t_P0..4]."""
+    return lean_steer(obs[..., 4:5], obs[..., 8:9], obs[..., 13:14])
+
+
+class _Stepper:
+    """Steps an env collector-style with the lean controller, continuing across calls; run() returns
+    the seconds spent in ``step_and_maybe_reset`` only."""
+
+    def __init__(self, env):
+        self.env = env
+        self.td = env.reset()
+        self.run(1)
+
+    def run(self, n: int) -> float:
+        env, td = self.env, self.td
+        total = 0.0
+        for _ in range(n):
+            td.set("action", _policy(td.get("observation")))
+            t0 = time.perf_counter()
+            _, td = env.step_and_maybe_reset(td)
+            total += time.perf_counter() - t0
+        self.td = td
+        return total
+
+
+class _SimStepper:
+    """The bare simulation at the bench speed, balanced by lean_steer (reset when it fails)."""
+
+    def __init__(self):
+        from ..bicycle import BicycleSimulation, minimal_state
+
+        self.sim = BicycleSimulation()
+        self.q0 = minimal_state(speed=BENCH_SPEED, roll=0.01, roll_rate=0.05)
+        self.sim.reset(self.q0)
+
+    def run(self, n: int) -> float:
+        sim = self.sim
+        total = 0.0
+        q = sim.q
+        for _ in range(n):
+            a = lean_steer(float(q[3]), float(q[7]), 0.0)
+            t0 = time.perf_counter()
+            res = sim.step(a)
+            total += time.perf_counter() - t0
+            q = res.q
+            if not res.ok or abs(q[3]) > 0.7:
+                sim.reset(self.q0)
+                q = sim.q
+        return total
+
+
+def measure_env(n_steps: int = 1000, settings: str = "prop", seed: int = 0, keys=None) -> float:
     """Steps per second of the transformed env in this process."""
     from .factory import make_env
 
-    env = make_env(settings, seed=seed, speed=BENCH_SPEED)
+    env = make_env(settings, seed=seed, speed=BENCH_SPEED, keys=keys)
     try:
-        dt = _loop(env, n_steps, torch.zeros(1))
+        dt = _Stepper(env).run(n_steps)
     finally:
         env.close()
     return n_steps / dt
 
 
+def measure_env_and_sim(n_steps: int = 1000, chunks: int = 5, settings: str = "prop", seed: int = 0,
+                        keys=None) -> tuple[float, float, float]:
+    """(env steps/s, share of the env's time spent in the simulation, bare simulation steps/s),
+    env and bare simulation measured in alternating chunks."""
+    from .factory import make_env
+
+    env = make_env(settings, seed=seed, speed=BENCH_SPEED, keys=keys)
+    sim = env.base_env.sim
+    inner = sim.step
+    spent = [0.0]
+
+    def timed_step(steer_set):
+        t0 = time.perf_counter()
+        try:
+            return inner(steer_set)
+        finally:
+            spent[0] += time.perf_counter() - t0
+
+    sim.step = timed_step
+    try:
+        e, s = _Stepper(env), _SimStepper()
+        per = max(1, n_steps // chunks)
+        spent[0] = 0.0
+        t_env = t_sim = 0.0
+        for _ in range(chunks):
+            t_sim += s.run(per)
+            t_env += e.run(per)
+    finally:
+        del sim.step
+        env.close()
+    return per * chunks / t_env, spent[0] / t_env, per * chunks / t_sim
+
+
 def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = "prop", seed: int = 0,
-                     polite: bool = True) -> float:
+                     polite: bool = True, keys=None) -> float:
     """Total steps per second of a ParallelEnv(num_workers) of transformed envs (n_steps per worker);
     ``polite=False``: TorchRL's stock ParallelEnv."""
     from torchrl.envs import ParallelEnv
@@ -53,10 +140,11 @@ def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = 
     from .parallel import PoliteParallelEnv
 
     cls = PoliteParallelEnv if polite else ParallelEnv
-    penv = cls(num_workers, functools.partial(make_env, settings, speed=BENCH_SPEED), mp_start_method="fork")
+    penv = cls(num_workers, functools.partial(make_env, settings, speed=BENCH_SPEED, keys=keys),
+               mp_start_method="fork")
     try:
         penv.set_seed(seed)
-        dt = _loop(penv, n_steps, torch.zeros(num_workers, 1))
+        dt = _Stepper(penv).run(n_steps)
     finally:
         penv.close()
     return num_workers * n_steps / dt
@@ -64,15 +152,19 @@ def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = 
 
 def run(quick: bool = False, context: Optional[dict] = None) -> dict:
     """The envs section: env_steps_per_s, parallel_env_steps_per_s and their ratios."""
+    from .factory import TRAINING_KEYS
+
     torch.set_num_threads(1)
     n = 150 if quick else 1500
-    single = measure_env(n)
+    single, share, sim = measure_env_and_sim(n, chunks=2 if quick else 5)
     parallel = measure_parallel(n)
-    out = {"env_steps_per_s": single, "parallel_env_steps_per_s": parallel,
-           "parallel_speedup": parallel / single}
-    if not quick:
-        out["parallel_env_steps_per_s_spinning"] = measure_parallel(n, polite=False)
+    out = {"env_steps_per_s": single, "env_sim_share": share, "env_sim_steps_per_s": sim,
+           "env_vs_sim_ratio": single / sim,
+           "parallel_env_steps_per_s": parallel, "parallel_speedup": parallel / single}
     control = (context or {}).get("control_steps_per_s")
     if control:
         out["env_overhead_ratio"] = single / float(control)
+    if not quick:
+        out["env_training_keys_steps_per_s"] = measure_env(n, keys=TRAINING_KEYS)
+        out["parallel_env_steps_per_s_spinning"] = measure_parallel(n, polite=False)
     return out

@@ -3,7 +3,7 @@
 TorchRL 0.15's ParallelEnv (shared-memory buffers) waits for its workers by spin-polling shared
 flags, so the parent process burns a whole core while the workers simulate. On a machine with as
 many cores as workers that halves what the workers get. ``PoliteParallelEnv`` waits the same way
-but sleeps briefly between polls once the workers have been busy for a while.
+but sleeps between polls: first for most of the time the previous wait took, then in short naps.
 """
 from __future__ import annotations
 
@@ -15,13 +15,18 @@ from torchrl.envs import ParallelEnv
 
 from .factory import make_env
 
-#: seconds between polls of the workers' done flags once a step has taken longer than SPIN_S
+#: seconds between polls of the workers' done flags after the first, long nap
 POLL_SLEEP_S = 5e-5
-SPIN_S = 2e-5
+#: the first nap lasts this fraction of the previous wait (capped at MAX_FIRST_NAP_S)
+FIRST_NAP_FRACTION = 0.8
+MAX_FIRST_NAP_S = 0.02
 
 
 class PoliteParallelEnv(ParallelEnv):
-    """ParallelEnv whose parent sleeps (POLL_SLEEP_S) between polls instead of spinning."""
+    """ParallelEnv whose parent sleeps between polls instead of spinning: a first nap of 80 % of the
+    previous wait, then naps of POLL_SLEEP_S."""
+
+    _last_wait_s = 0.0
 
     def _wait_for_workers(self, workers_range):
         if not self._use_buffers:
@@ -31,15 +36,19 @@ class PoliteParallelEnv(ParallelEnv):
         workers_range = list(workers_range)
         t_start = time.monotonic()
         timeout = self.BATCHED_PIPE_TIMEOUT
+        first_nap = min(FIRST_NAP_FRACTION * self._last_wait_s, MAX_FIRST_NAP_S)
         polls = 0
         while True:
             if all(flags[idx[i]] for i in workers_range):
                 for i in workers_range:
                     flags[idx[i]] = 0
+                self._last_wait_s = time.monotonic() - t_start
                 return
             polls += 1
             now = time.monotonic()
-            if now - t_start > SPIN_S:
+            if polls == 1 and first_nap > 0.0:
+                time.sleep(first_nap)
+            else:
                 time.sleep(POLL_SLEEP_S)
             if (polls & 0x3FF) == 0:
                 if now - t_start > timeout:
