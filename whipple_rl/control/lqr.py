@@ -67,7 +67,11 @@ def energy_speed(front_speed, roll, steer, wheelbase: float = WHEELBASE, tilt: f
     de = np.arctan(np.tan(np.clip(steer, -1.4, 1.4)) * np.cos(tilt) / np.cos(np.clip(roll, -1.4, 1.4)))
     v_com = v * np.cos(de) * (1.0 + com_height * np.sin(roll) * np.tan(de) / wheelbase)
     v2 = v_com ** 2 - 2.0 * gravity * com_height * (1.0 - np.cos(roll))
-    return np.sign(v_com) * np.sqrt(np.maximum(v2, 0.0))
+    est = np.sign(v_com) * np.sqrt(np.maximum(v2, 0.0))
+    # far from upright straight running (falling, steer beyond 60 deg) the first-order geometry
+    # breaks down: keep the estimate within [0.75, 1.1] of the measured speed
+    lo, hi = np.minimum(0.75 * v, 1.1 * v), np.maximum(0.75 * v, 1.1 * v)
+    return np.clip(est, lo, hi)
 #: the paper's evaluation range of forward speeds (m/s)
 EVALUATION_SPEEDS = (2.0, 7.0)
 
@@ -111,26 +115,28 @@ def steady_turn(A: np.ndarray, B: np.ndarray, speed: float, dt: float) -> tuple[
 class LQRWeights:
     """Diagonal LQR weights on x = [y, yaw, roll, steer, roll_rate, steer_rate] and on u = delta_set.
 
-    Bryson's rule (weight = 1 / acceptable deviation^2), the path offset then tuned on rides with
-    the Exudyn bicycle (docs/baseline.md):
+    Bryson's rule (weight = 1 / acceptable deviation^2); y and u then tuned on rides with the
+    Exudyn bicycle (benchmark path and random part-4 paths, 2..7 m/s; docs/baseline.md):
 
-    - y 1/(0.03 m)^2: the path distance is the score, so a 3 cm offset costs as much as a 0.3 rad
-      set angle. Rides along R = 8 m arcs and 8 m lane changes: 1/(0.3 m)^2 gave 4x the mean
-      distance at 7 m/s; 1/(0.01 m)^2 slightly more overshoot after curvature steps.
+    - y 1/(0.04 m)^2 and u 1/(0.1 rad)^2: the path distance is what is scored, so y is weighted
+      hard. Their ratio sets the loop's aggressiveness: y/u above about 10 (e.g. 1/(0.03 m)^2
+      with 1/(0.3 rad)^2) follows the benchmark path closer (mean distance 0.041 m instead of
+      0.045 m at 7 m/s) but saturates the +-70 deg set angle and falls when a random path starts
+      with a sharp lane change; 6.25 keeps a margin. Below about 3 the mean distance grows.
     - yaw 1/(0.2 rad)^2: damps the path loop; the heading error comes from the preview fit.
     - roll 1/(0.1 rad)^2, roll_rate 1/(0.5 rad/s)^2: keep the lean near the steady-turn lean;
-      the weave is unstable below 4.3 m/s and the drive makes it unstable at all speeds.
+      the weave is unstable below 4.3 m/s and the stiff drive makes the bicycle unstable at all
+      speeds (open-loop spectral radius > 1 everywhere on the grid).
     - steer 1/(0.5 rad)^2, steer_rate 1/(3 rad/s)^2: small, the PD drive damps the steering.
-    - u 1/(0.3 rad)^2: keeps set angles well inside +-70 deg and the loop slow against 50 ms sampling.
     """
 
-    y: float = 1.0 / 0.03 ** 2
+    y: float = 1.0 / 0.04 ** 2
     yaw: float = 1.0 / 0.2 ** 2
     roll: float = 1.0 / 0.1 ** 2
     steer: float = 1.0 / 0.5 ** 2
     roll_rate: float = 1.0 / 0.5 ** 2
     steer_rate: float = 1.0 / 3.0 ** 2
-    u: float = 1.0 / 0.3 ** 2
+    u: float = 1.0 / 0.1 ** 2
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
