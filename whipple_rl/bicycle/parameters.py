@@ -161,13 +161,15 @@ class SimulationConfig:
     steps_per_control: int = 10       #: integration steps per control step
     drive: SteeringDrive = field(default_factory=SteeringDrive)
     gravity: float = 9.81             #: m/s^2, acts along -z of G
-    spectral_radius: float = 0.7      #: generalised-alpha rho_infinity in [0, 1]
+    spectral_radius: float = 0.9      #: generalised-alpha rho_infinity in [0, 1] (see docs/bicycle.md)
     modified_newton: bool = True      #: reuse the Jacobian within a control step
-    newton_relative_tolerance: float = 1e-8
+    newton_relative_tolerance: float = 1e-6
     newton_absolute_tolerance: float = 1e-10
     newton_max_iterations: int = 25
+    jacobian_update_per_step: bool = False  #: modified Newton: new Jacobian at every integration step
     index2_constraints: bool = False  #: generalised-alpha with index-2 constraints (Exudyn option)
     adaptive_step: bool = True        #: let Exudyn halve the step when Newton fails
+    node_type: str = "EP"             #: rigid body nodes: "EP" (Euler parameters) or "RotVecLG" (Lie group)
 
     def __post_init__(self) -> None:
         _check_finite(self, ["step_size", "gravity", "spectral_radius", "newton_relative_tolerance",
@@ -180,6 +182,8 @@ class SimulationConfig:
                              f"got {self.newton_max_iterations!r}")
         if not 0.0 <= self.spectral_radius <= 1.0:
             raise ValueError(f"SimulationConfig.spectral_radius must lie in [0, 1], got {self.spectral_radius!r}")
+        if self.node_type not in ("EP", "RotVecLG"):
+            raise ValueError(f"SimulationConfig.node_type must be 'EP' or 'RotVecLG', got {self.node_type!r}")
         if not isinstance(self.drive, SteeringDrive):
             raise ValueError(f"SimulationConfig.drive must be a SteeringDrive, got {self.drive!r}")
 

@@ -72,15 +72,28 @@ def rotation_to_euler_parameters(R: np.ndarray) -> np.ndarray:
     return e / np.linalg.norm(e)
 
 
+def rotation_to_rotation_vector(R: np.ndarray) -> np.ndarray:
+    """Rotation vector (axis * angle, |angle| <= pi) of the rotation matrix R."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_matrix(R).as_rotvec()
+
+
 def euler_parameters_rate(e: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """Time derivative of the Euler parameters e for the angular velocity omega given in G."""
     e0, ev = e[0], e[1:]
     return 0.5 * np.concatenate([[-omega @ ev], e0 * omega + np.cross(omega, ev)])
 
 
+_TWO_PI = 2.0 * math.pi
+
+
 def _wrap_near(angle: float, reference: float) -> float:
     """angle + 2 pi k closest to reference."""
-    return angle + 2.0 * math.pi * round((reference - angle) / (2.0 * math.pi))
+    d = reference - angle
+    if -math.pi < d < math.pi:
+        return angle
+    return angle + _TWO_PI * round(d / _TWO_PI)
 
 
 # ---------------------------------------------------------------------------- simulation
@@ -120,10 +133,13 @@ class BicycleSimulation:
         self._ref_coords = {}
         self.nodes, self.bodies = {}, {}
         for b in BODIES:
-            ep = rotation_to_euler_parameters(ref_rot[b])
-            coords = list(ref_pos[b]) + list(ep)
+            if cfg.node_type == "EP":
+                coords = list(ref_pos[b]) + list(rotation_to_euler_parameters(ref_rot[b]))
+                n = mbs.AddNode(ii.NodeRigidBodyEP(referenceCoordinates=coords))
+            else:
+                coords = list(ref_pos[b]) + list(rotation_to_rotation_vector(ref_rot[b]))
+                n = mbs.AddNode(ii.NodeRigidBodyRotVecLG(referenceCoordinates=coords))
             self._ref_coords[b] = np.array(coords)
-            n = mbs.AddNode(ii.NodeRigidBodyEP(referenceCoordinates=coords))
             I = p.inertia_sim(b)
             inertia6 = [I[0, 0], I[1, 1], I[2, 2], I[1, 2], I[0, 2], I[0, 1]]
             o = mbs.AddObject(ii.ObjectRigidBody(mass=p.mass(b), inertia=inertia6, nodeNumber=n))
@@ -188,8 +204,11 @@ class BicycleSimulation:
             "theta_F": sensor_obj(self.joint_front, OVT.Rotation),
             "theta_F_rate": sensor_obj(self.joint_front, OVT.AngularVelocityLocal),
         }
+        self._sensor_ids = tuple(self.sensors[k] for k in ("P", "Q", "R_B", "w_B", "steer", "steer_rate",
+                                                            "theta_R", "theta_F", "theta_F_rate"))
         mbs.Assemble()
-        self._ode2_index = {b: np.arange(7) + mbs.GetNodeODE2Index(self.nodes[b]) for b in BODIES}
+        n_c = 7 if cfg.node_type == "EP" else 6
+        self._ode2_index = {b: np.arange(n_c) + mbs.GetNodeODE2Index(self.nodes[b]) for b in BODIES}
         self._n_ode2 = len(mbs.systemData.GetODE2Coordinates())
 
         s = exu.SimulationSettings()
@@ -207,6 +226,7 @@ class BicycleSimulation:
         ti.newton.relativeTolerance = cfg.newton_relative_tolerance
         ti.newton.absoluteTolerance = cfg.newton_absolute_tolerance
         ti.newton.maxIterations = cfg.newton_max_iterations
+        ti.newton.modifiedNewtonJacUpdatePerStep = cfg.jacobian_update_per_step
         s.solution.file.write = False
         s.solution.file.writeInitialValues = False
         s.solution.file.writePeriod = 1e10
@@ -232,29 +252,37 @@ class BicycleSimulation:
         c = np.zeros(self._n_ode2)
         c_t = np.zeros(self._n_ode2)
         for b in BODIES:
-            ep = rotation_to_euler_parameters(rot[b])
             idx = self._ode2_index[b]
-            c[idx] = np.concatenate([pos[b], ep]) - self._ref_coords[b]
-            c_t[idx] = np.concatenate([v[b], euler_parameters_rate(ep, w[b])])
+            if self.config.node_type == "EP":
+                ep = rotation_to_euler_parameters(rot[b])
+                c[idx] = np.concatenate([pos[b], ep]) - self._ref_coords[b]
+                c_t[idx] = np.concatenate([v[b], euler_parameters_rate(ep, w[b])])
+            else:  # rotation vector (Lie group node): velocity coordinates = local angular velocity
+                c[idx] = np.concatenate([pos[b], rotation_to_rotation_vector(rot[b])]) - self._ref_coords[b]
+                c_t[idx] = np.concatenate([v[b], rot[b].T @ w[b]])
         return c, c_t
 
     def _read_minimal(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Minimal state and contact points from Exudyn sensors (appendix A.1)."""
+        """Minimal state and contact points from Exudyn sensors (appendix A.1).
+
+        yaw and roll from R_GB = Rot_z(yaw) Rot_x(roll) Rot_y(theta_B); roll_rate = x_T1 . w_B;
+        steer, theta_R, theta_F and their rates from the revolute joints. Angles that Exudyn
+        reports in (-pi, pi] (yaw, wheel angles) are unwrapped against the previous state.
+        """
         get = self.mbs.GetSensorValues
-        S = self.sensors
-        P = get(S["P"])
-        Q = get(S["Q"])
-        R_B = np.asarray(get(S["R_B"])).reshape(3, 3)
-        w_B = get(S["w_B"])
-        yaw = math.atan2(-R_B[0, 1], R_B[1, 1])
-        roll = math.asin(max(-1.0, min(1.0, R_B[2, 1])))
-        yaw = _wrap_near(yaw, self._q[2])
-        roll_rate = math.cos(yaw) * w_B[0] + math.sin(yaw) * w_B[1]
-        th_R = _wrap_near(get(S["theta_R"])[2], self._q[5])
-        th_F = _wrap_near(get(S["theta_F"])[2], self._q[6])
-        q = np.array([P[0], P[1], yaw, roll, get(S["steer"])[2], th_R, th_F, roll_rate,
-                      get(S["steer_rate"])[2], get(S["theta_F_rate"])[2]])
-        return q, np.array([P[0], P[1]]), np.array([Q[0], Q[1]])
+        s_P, s_Q, s_R, s_w, s_d, s_dd, s_tR, s_tF, s_tFd = self._sensor_ids
+        P = get(s_P)
+        Q = get(s_Q)
+        R = get(s_R)  # row-major 3x3
+        w = get(s_w)
+        prev = self._q
+        yaw = _wrap_near(math.atan2(-R[1], R[4]), prev[2])
+        r21 = R[7]
+        roll = math.asin(1.0 if r21 > 1.0 else (-1.0 if r21 < -1.0 else r21))
+        roll_rate = math.cos(yaw) * w[0] + math.sin(yaw) * w[1]
+        q = np.array((P[0], P[1], yaw, roll, get(s_d)[2], _wrap_near(get(s_tR)[2], prev[5]),
+                      _wrap_near(get(s_tF)[2], prev[6]), roll_rate, get(s_dd)[2], get(s_tFd)[2]))
+        return q, q[:2].copy(), np.array((Q[0], Q[1]))
 
     def minimal_from_simulation(self) -> np.ndarray:
         """Minimal state read from the current Exudyn state (copy)."""
@@ -319,7 +347,11 @@ class BicycleSimulation:
         self.mbs.SetObjectParameter(self.drive_object, "offset", value)
         solver = self.solver
         if self._steps > 0:
-            solver.it.endTime = (self._steps + 1) * self.config.control_period
+            # continue the solver: only the time window moves (startTime matters when the
+            # adaptive step is off: Exudyn then computes t = startTime + stepIndex * h)
+            it = solver.it
+            it.startTime = self._steps * self.config.control_period
+            it.endTime = (self._steps + 1) * self.config.control_period
         try:
             success = solver.SolveSteps(self.mbs, self.simulation_settings)
         except Exception as exc:  # Exudyn raises on some failures; never propagate
@@ -342,7 +374,7 @@ class BicycleSimulation:
             self.failed = True
             self.message = f"reading the state failed: {exc}"
             return self._result(False, value, clipped, self.message)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(P)) and np.all(np.isfinite(Q))):
+        if not (np.isfinite(q).all() and math.isfinite(Q[0]) and math.isfinite(Q[1])):
             self.failed = True
             self.message = "state became non-finite"
             return self._result(False, value, clipped, self.message)
