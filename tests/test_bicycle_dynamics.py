@@ -233,3 +233,53 @@ def test_fallen_bicycle_terminates_quickly():
             break
         assert np.all(np.isfinite(res.q))
     assert time.perf_counter() - t0 < 30.0
+
+
+def controlled_ride(cfg, seconds=5.0):
+    """5 m/s ride, roll perturbation, set angle = roll feedback + open-loop sequence (drive on)."""
+    sim = BicycleSimulation(config=cfg)
+    sim.reset(minimal_state(speed=5.0, roll=0.02, roll_rate=0.1))
+    out = [np.concatenate([sim.q, sim.rear_contact])]
+    for k in range(int(round(seconds / 0.05))):
+        t = 0.05 * k
+        u = 0.08 * math.sin(2 * math.pi * 0.4 * t) * (t < 3.0) + 0.03 * (t > 3.5)
+        q = sim.q
+        res = sim.step(u - 2.0 * q[3] - 0.5 * q[7])
+        assert res.ok, res.message
+        out.append(np.concatenate([res.q, res.rear_contact]))
+    return np.array(out)
+
+
+def test_step_size_accuracy_against_fine_reference():
+    """The training step (0.005 s) against a 0.001 s reference over 5 s (docs/bicycle.md)."""
+    ref = controlled_ride(SimulationConfig(step_size=0.001, steps_per_control=50, newton_relative_tolerance=1e-8))
+    run = controlled_ride(SimulationConfig())
+    d_roll = np.abs(run[:, 3] - ref[:, 3]).max()
+    d_steer = np.abs(run[:, 4] - ref[:, 4]).max()
+    d_pos = np.hypot(run[:, 10] - ref[:, 10], run[:, 11] - ref[:, 11]).max()
+    assert np.abs(ref[:, 3]).max() > 0.02  # the ride is not trivial
+    assert d_roll < 0.05 * np.abs(ref[:, 3]).max()
+    assert d_steer < 0.05 * np.abs(ref[:, 4]).max()
+    assert d_pos < 5e-3
+    # a coarse step is clearly worse (the comparison can fail)
+    coarse = controlled_ride(SimulationConfig(step_size=0.01, steps_per_control=5))
+    assert np.abs(coarse[:, 4] - ref[:, 4]).max() > 2 * d_steer
+
+
+def test_pd_drive_alone_does_not_balance_but_roll_feedback_does():
+    """Holding delta_set = 0 with the stiff PD drive removes self-stability at 5 m/s."""
+    sim = BicycleSimulation()
+    qs = ride(sim, minimal_state(speed=5.0, roll_rate=0.05), 10.0)
+    assert np.abs(qs[:, 3]).max() > math.radians(30)
+    sim.reset(minimal_state(speed=5.0, roll_rate=0.05))
+    for _ in range(200):
+        q = sim.q
+        res = sim.step(-2.0 * q[3] - 0.5 * q[7])  # steer into the lean (positive roll: lean right)
+        assert res.ok
+    assert abs(res.q[3]) < 0.01
+
+
+def test_eigenvalues_at_training_step_size():
+    """The discretised model used for training (0.005 s, rho 0.9) keeps the eigenvalues within 2 %."""
+    for v in (2.0, 5.0, 8.0):
+        assert match(linearized_eigenvalues(v, step_size=0.005), reference_eigenvalues(v)) < 0.02
