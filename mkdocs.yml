@@ -59,6 +59,8 @@ plugins:
         python:
           paths: ["."]
           options:
+            extensions:
+              - docs/tutorials/_griffe_docstrings.py:ParameterLines
             docstring_style: google
             show_source: false
             show_root_heading: true

@@ -46,3 +46,19 @@ def test_tutorial_runs_short(script, tmp_path):
     assert proc.returncode == 0, f"{script.name} failed after {wall:.0f} s:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
     out = tmp_path / "tutorial-output"
     assert out.is_dir() and any(out.rglob("*.png")), f"{script.name} wrote no figure"
+
+
+def test_api_docstring_lines_become_list_items():
+    """The API reference's griffe extension (docs/tutorials/_griffe_docstrings.py) keeps one line per parameter."""
+    sys.path.insert(0, str(TUTORIALS))
+    try:
+        import _griffe_docstrings as g
+    finally:
+        sys.path.remove(str(TUTORIALS))
+    text = ("Summary: not an item.\n\nspeed: forward speed (m/s).\nduration (s): ride time;\n  continued.\n"
+            "A new sentence.\n\n=== ===\na   b\n=== ===\nx   y\n=== ===\n\nArgs:\n    path: indented, untouched.")
+    out = g.reformat(text).splitlines()
+    assert out[0] == "Summary: not an item."
+    assert "- ``speed``: forward speed (m/s)." in out and "- ``duration`` (s): ride time;" in out
+    assert out[out.index("A new sentence.") - 1] == ""
+    assert out.count("```text") == 1 and "    path: indented, untouched." in out
