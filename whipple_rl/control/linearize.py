@@ -92,13 +92,17 @@ def linearize_simulation(speeds=DEFAULT_SPEEDS, sim=None, eps=DEFAULT_EPS, eps_u
     meta = {"source": "central finite differences of whipple_rl.bicycle.BicycleSimulation, one control step",
             "eps": str(eps.tolist()), "eps_u": eps_u,
             "max_abs_F_at_reference": float(residual.max())}
-    for key in ("step_size", "steps_per_control", "gravity"):
-        if hasattr(sim, "config") and hasattr(sim.config, key):
-            meta[key] = getattr(sim.config, key)
-    drive = getattr(getattr(sim, "config", None), "drive", None)
-    if drive is not None:
-        meta["drive_P"] = getattr(drive, "P", "")
-        meta["drive_D"] = getattr(drive, "D", "")
+    config = getattr(sim, "config", None)
+    if config is not None:  # every simulation setting, so that a changed default is visible
+        from dataclasses import asdict, is_dataclass
+
+        items = asdict(config) if is_dataclass(config) else {}
+        for key, value in items.items():
+            if isinstance(value, dict):
+                for k2, v2 in value.items():
+                    meta[f"{key}_{k2}"] = v2
+            else:
+                meta[key] = value
     try:
         import exudyn
 
