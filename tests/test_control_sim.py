@@ -78,3 +78,13 @@ def test_rejects_initial_roll_rate_on_straight_path(sim, speed):
     # settled after 10 s: back on the path, upright, quiet
     assert y[-20:].max() < 5e-3 and roll[-20:].max() < 2e-3
     assert np.abs(sim.q[list(Q_LATERAL)]).max() < 0.01
+
+
+def test_cache_was_made_with_the_current_simulation_defaults(cached):
+    from dataclasses import asdict
+
+    cfg = asdict(bicycle.SimulationConfig())
+    stale = {k: (cached.meta.get(k), v) for k, v in cfg.items()
+             if not isinstance(v, dict) and cached.meta.get(k) != str(v)}
+    assert not stale, (f"lqr_models.npz was made with other simulation settings {stale}; regenerate it: "
+                       f"python -m whipple_rl.control.linearize")
