@@ -14,7 +14,7 @@
 #
 # We compare two policies with the same interface: the LQR baseline and a hand-written
 # steer-into-the-lean rule (replace them by your run folders or `policy.pt` files). With
-# `WHIPPLE_RL_TUTORIAL_SHORT=1` the sweep uses three speeds and short random rides only, and SHAP
+# `WHIPPLE_RL_TUTORIAL_SHORT=1` the sweep uses six speeds and short random rides only, and SHAP
 # explains few observations. Outputs go to `tutorial-output/04/`.
 
 # %%
@@ -52,7 +52,7 @@ policies, labels = [lqr, lean], ["lqr", "steer-into-lean"]
 from whipple_rl.evaluation import DEFAULT_SPEEDS, aggregate_T, policy_summary, sweep
 
 if SHORT:
-    speeds, paths, kw = [3.0, 5.0, 7.0], ["random"], dict(random_duration=4.0, n_random=1, workers=1)
+    speeds, paths, kw = [2.0, 3.0, 4.0, 5.0, 6.0, 7.0], ["random"], dict(random_duration=4.0, n_random=1, workers=1)
 else:
     speeds, paths, kw = list(DEFAULT_SPEEDS), ["benchmark", "random"], dict(random_duration=30.0, n_random=3)
 rows = sweep(policies, speeds=speeds, paths=paths, labels=labels, seed=0, **kw)
@@ -83,6 +83,7 @@ for kind in paths:
     plot_T_over_speed(rows, OUT / f"T_over_speed_{kind}.png", path_kind=kind)
     plot_distances_over_speed(rows, OUT / f"distances_lqr_{kind}.png", policy="lqr", path_kind=kind)
 print(sorted(p.name for p in OUT.glob("*.png")))
+# -> tutorial-output/04/T_over_speed_random.png, tutorial-output/04/distances_lqr_random.png (and _benchmark)
 
 # %% [markdown]
 # The command line does all of this in one go and writes `metrics.json` and the figures:
@@ -102,7 +103,7 @@ print(sorted(p.name for p in OUT.glob("*.png")))
 from whipple_rl.explain import explain_policy
 
 shap_kw = dict(max_evals=40, n_background=20) if SHORT else dict()
-explanation = explain_policy(lqr, speed=4.0, out=OUT / "shap", **shap_kw)
+explanation = explain_policy(lqr, speed=4.0, out=OUT / "shap", **shap_kw)   # tutorial-output/04/shap/shap_beeswarm.png
 for item in explanation.ranking[:6]:
     print(f"{item['feature']:>12s}: mean |SHAP| = {item['mean_abs_shap']:.4f} rad")
 

@@ -55,8 +55,28 @@ def on_config(config):
     return config
 
 
-def percent_to_markdown(text: str) -> str:
-    """A jupytext py:percent script as Markdown (Markdown cells as text, code cells as code blocks)."""
+_FIGURE = re.compile(r"""OUT / ["']([\w\-/]+\.png)["']|tutorial-output/\d\d/([\w\-/]+\.png)""")
+
+
+def _figures(code: str, images_dir: Path | None, rel: str) -> list[str]:
+    """Markdown images of the figures a code cell writes, where a copy exists in ``images_dir``."""
+    if images_dir is None:
+        return []
+    out = []
+    for m in _FIGURE.finditer(code):
+        name = m.group(1) or m.group(2)
+        if (images_dir / name).exists() and name not in out:
+            out.append(name)
+    return [f"![{Path(n).stem.replace('_', ' ')}]({rel}{n})" for n in out]
+
+
+def percent_to_markdown(text: str, images_dir: Path | None = None, rel: str = "") -> str:
+    """A jupytext py:percent script as Markdown (Markdown cells as text, code cells as code blocks).
+
+    ``images_dir``: where copies of the script's figures lie (``docs/tutorials/img/<script>/``,
+    written by ``_page_figures.py``); a figure the code cell writes (``OUT / "name.png"``) is shown
+    after the cell, linked as ``rel + name``.
+    """
     lines = text.splitlines()
     # drop a leading jupytext YAML header "# ---" ... "# ---"
     if lines and lines[0].strip() == "# ---":
@@ -88,7 +108,9 @@ def percent_to_markdown(text: str) -> str:
         if kind == "markdown":
             parts.append("\n".join(re.sub(r"^# ?", "", ln) if ln.startswith("#") else ln for ln in body))
         else:
-            parts.append("```python\n" + "\n".join(body) + "\n```")
+            code = "\n".join(body)
+            parts.append("```python\n" + code + "\n```")
+            parts.extend(_figures(code, images_dir, rel))
     return "\n\n".join(parts) + "\n"
 
 
@@ -184,6 +206,7 @@ def on_page_markdown(markdown, page, config, files):
         src = Path(page.file.abs_src_path).parent / m.group("name")
         if not src.exists():
             raise FileNotFoundError(f"{page.file.src_path}: tutorial script {src} not found")
-        return percent_to_markdown(src.read_text(encoding="utf-8"))
+        images = src.parent / "img" / src.stem
+        return percent_to_markdown(src.read_text(encoding="utf-8"), images, f"img/{src.stem}/")
 
     return _DIRECTIVE.sub(expand, markdown)
