@@ -280,6 +280,8 @@ def test_pd_drive_alone_does_not_balance_but_roll_feedback_does():
 
 
 def test_eigenvalues_at_training_step_size():
-    """The discretised model used for training (0.005 s, rho 0.9) keeps the eigenvalues within 2 %."""
+    """The discretised model used for training (default step and rho) keeps the eigenvalues within 2 %."""
+    cfg = SimulationConfig()
     for v in (2.0, 5.0, 8.0):
-        assert match(linearized_eigenvalues(v, step_size=0.005), reference_eigenvalues(v)) < 0.02
+        lam = linearized_eigenvalues(v, step_size=cfg.step_size, spectral_radius=cfg.spectral_radius)
+        assert match(lam, reference_eigenvalues(v)) < 0.02

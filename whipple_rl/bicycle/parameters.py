@@ -161,7 +161,7 @@ class SimulationConfig:
     steps_per_control: int = 10       #: integration steps per control step
     drive: SteeringDrive = field(default_factory=SteeringDrive)
     gravity: float = 9.81             #: m/s^2, acts along -z of G
-    spectral_radius: float = 0.9      #: generalised-alpha rho_infinity in [0, 1] (see docs/bicycle.md)
+    spectral_radius: float = 0.8      #: generalised-alpha rho_infinity in [0, 1] (see docs/bicycle.md)
     modified_newton: bool = True      #: reuse the Jacobian within a control step
     newton_relative_tolerance: float = 1e-6
     newton_absolute_tolerance: float = 1e-10
