@@ -114,6 +114,7 @@ def percent_to_markdown(text: str, images_dir: Path | None = None, rel: str = ""
     return "\n\n".join(parts) + "\n"
 
 
+_GUIDES = re.compile(r"^(?P<indent>[ ]*)<!--\s*guides\s*-->\s*$", re.MULTILINE)
 _TABLE = re.compile(r"^<!--\s*table:\s*(?P<name>[\w-]+)\s*-->\s*$", re.MULTILINE)
 
 
@@ -198,9 +199,12 @@ def on_page_markdown(markdown, page, config, files):
         return TABLES[name]()
 
     markdown = _TABLE.sub(table, markdown)
-    if "<!-- guides -->" in markdown:
+    def guides(m):
         depth = page.file.src_uri.count("/")
-        markdown = markdown.replace("<!-- guides -->", guides_list(Path(config["docs_dir"]), "../" * depth))
+        lines = guides_list(Path(config["docs_dir"]), "../" * depth).splitlines()
+        return "\n".join(m.group("indent") + ln for ln in lines)
+
+    markdown = _GUIDES.sub(guides, markdown)
 
     def expand(m):
         src = Path(page.file.abs_src_path).parent / m.group("name")
