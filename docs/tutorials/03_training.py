@@ -160,8 +160,8 @@ if s["validations"]:
 #
 # A run continues from its checkpoint with `resume=True` (CLI: `--resume`) up to the new
 # `total_steps`: networks, optimisers, the curriculum state, the validation history and the random
-# generators are restored (the replay buffer too, when it was saved with `save_buffer=True`).
-# The preset must be the same. Pressing Ctrl-C during a run writes a checkpoint before it exits.
+# generators are restored; the replay buffer too when it was saved with `save_buffer=True` (CLI:
+# `--save-buffer`), otherwise it refills from the resumed policy's rides. The preset must be the same. Pressing Ctrl-C during a run writes a checkpoint before it exits.
 
 # %%
 result2 = train(TrainConfig(settings="prop", seed=0, total_steps=second, out_dir=str(run_dir), preset=preset,
