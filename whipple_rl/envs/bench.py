@@ -5,8 +5,8 @@ collector does), one process, speed 5 m/s, random paths of curriculum part 1, st
 lean controller that follows them (so rides are long, as with a trained agent; the policy's time is
 not counted, resets are). ``env_sim_share``: the part of that time spent in ``BicycleSimulation.step``
 (1 - wrapper overhead). ``env_sim_steps_per_s``: the bare simulation, balanced by the same controller,
-measured in chunks alternating with the env's so that a changing machine load hits both alike;
-``env_vs_sim_ratio`` = env / bare simulation.
+measured in chunks alternating with the env's; each rate is its fastest chunk's (the machine may be
+shared; the bicycle section does the same). ``env_vs_sim_ratio`` = env / bare simulation.
 ``env_overhead_ratio`` = env_steps_per_s / ``control_steps_per_s`` of the bicycle section (when that
 section ran before this one; target >= 0.8).
 ``env_training_keys_steps_per_s``: the same env with ``keys=TRAINING_KEYS``.
@@ -97,10 +97,12 @@ def measure_env(n_steps: int = 1000, settings: str = "prop", seed: int = 0, keys
     return n_steps / dt
 
 
-def measure_env_and_sim(n_steps: int = 1000, chunks: int = 5, settings: str = "prop", seed: int = 0,
+def measure_env_and_sim(n_steps: int = 1000, chunks: int = 10, settings: str = "prop", seed: int = 0,
                         keys=None) -> tuple[float, float, float]:
-    """(env steps/s, share of the env's time spent in the simulation, bare simulation steps/s),
-    env and bare simulation measured in alternating chunks."""
+    """(env steps/s, share of the env's time spent in the simulation, bare simulation steps/s).
+
+    Env and bare simulation run in alternating chunks of n_steps / chunks steps; each rate is taken
+    from its fastest chunk (as the bicycle section does: the machine may be shared)."""
     from .factory import make_env
 
     env = make_env(settings, seed=seed, speed=BENCH_SPEED, keys=keys)
@@ -119,15 +121,18 @@ def measure_env_and_sim(n_steps: int = 1000, chunks: int = 5, settings: str = "p
     try:
         e, s = _Stepper(env), _SimStepper()
         per = max(1, n_steps // chunks)
-        spent[0] = 0.0
-        t_env = t_sim = 0.0
+        best_env = best_sim = float("inf")
+        share = 0.0
         for _ in range(chunks):
-            t_sim += s.run(per)
-            t_env += e.run(per)
+            best_sim = min(best_sim, s.run(per))
+            spent[0] = 0.0
+            t_env = e.run(per)
+            if t_env < best_env:
+                best_env, share = t_env, spent[0] / t_env
     finally:
         del sim.step
         env.close()
-    return per * chunks / t_env, spent[0] / t_env, per * chunks / t_sim
+    return per / best_env, share, per / best_sim
 
 
 def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = "prop", seed: int = 0,
@@ -156,7 +161,7 @@ def run(quick: bool = False, context: Optional[dict] = None) -> dict:
 
     torch.set_num_threads(1)
     n = 150 if quick else 1500
-    single, share, sim = measure_env_and_sim(n, chunks=2 if quick else 5)
+    single, share, sim = measure_env_and_sim(n, chunks=3 if quick else 15)
     parallel = measure_parallel(n)
     out = {"env_steps_per_s": single, "env_sim_share": share, "env_sim_steps_per_s": sim,
            "env_vs_sim_ratio": single / sim,

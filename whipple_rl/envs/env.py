@@ -11,7 +11,7 @@ live in the base env, because they decide when the env resets.
 from __future__ import annotations
 
 import math
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 import torch
@@ -51,6 +51,8 @@ _FLOAT_SLICES, _N_FLOAT = _float_layout()
 _FLOAT_KEYS = tuple(k for k, _ in FLOAT_KEYS)
 _FLOAT_SIZES = tuple(n for _, n in FLOAT_KEYS)
 _INT_BOOL_KEYS = INT_KEYS + BOOL_KEYS + ("terminated", "truncated", "done")
+#: every observation key the base env can emit
+BASE_KEYS = _FLOAT_KEYS + INT_KEYS + BOOL_KEYS
 
 
 def _check_initial_state(initial_state):
@@ -99,6 +101,9 @@ class WhippleBicycleEnv(EnvBase):
         eta_y, eta_roll: termination thresholds (m, rad) on d(P, P_P0) and |roll|.
         n_max, n_min: the paper's episode-window lengths (steps).
         seed: seed of the env's numpy generator (also settable with ``set_seed``).
+        keys: the observation keys to emit (default: all of BASE_KEYS); fewer keys make every step
+            cheaper (TorchRL's per-step work grows with the number of entries). The front contact
+            point's projection is skipped when neither ``path_s_front`` nor ``t0_front`` is emitted.
 
     Observation keys (float32 unless noted, see docs/environment.md): q (10,), rear_contact (2,),
     front_contact (2,), speed, path_s, path_s_front, t0_rear, t0_front, time (1,); int64 (1,):
@@ -113,7 +118,7 @@ class WhippleBicycleEnv(EnvBase):
     def __init__(self, params=None, config=None, ranges: Optional[ResetRanges] = None, path=None,
                  speed: Optional[float] = None, initial_state="random", max_episode_steps=None,
                  eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL, n_max: int = N_MAX, n_min: int = N_MIN,
-                 seed: Optional[int] = None, device=None):
+                 seed: Optional[int] = None, keys: Optional[Sequence[str]] = None, device=None):
         from ..bicycle import BicycleParameters, BicycleSimulation, SimulationConfig, STEER_SET_LIMIT
 
         super().__init__(device=device, batch_size=torch.Size([]))
@@ -137,6 +142,7 @@ class WhippleBicycleEnv(EnvBase):
         self._initial_state = _check_initial_state(initial_state)
         self._max_episode_steps = _check_max_steps(max_episode_steps)
         self._rng = np.random.default_rng(seed)
+        self._set_emitted(keys)
         self.path = path
         self._random_path = path is None
         self._path_ranges = self.ranges.path
@@ -152,10 +158,28 @@ class WhippleBicycleEnv(EnvBase):
         self._clip_offset = 0
 
     # ------------------------------------------------------------------ specs
+    def _set_emitted(self, keys) -> None:
+        if keys is None:
+            keys = BASE_KEYS
+        unknown = [k for k in keys if k not in BASE_KEYS]
+        if unknown:
+            raise ValueError(f"keys {unknown} are not keys of WhippleBicycleEnv; valid: {', '.join(BASE_KEYS)}")
+        keys = set(keys)
+        self.emitted_keys = tuple(k for k in BASE_KEYS if k in keys)
+        self._all_floats = all(k in keys for k in _FLOAT_KEYS)
+        self._emit_float = [(k, _FLOAT_SLICES[k]) for k in _FLOAT_KEYS if k in keys]
+        self._emit_int = [k for k in INT_KEYS if k in keys]
+        self._emit_bool = [k for k in BOOL_KEYS if k in keys]
+        self._int_index = [INT_KEYS.index(k) for k in self._emit_int]
+        self._bool_index = [BOOL_KEYS.index(k) for k in self._emit_bool] + [4, 5, 6]
+        self._bool_names = self._emit_bool + ["terminated", "truncated", "done"]
+        self._front = "path_s_front" in keys or "t0_front" in keys
+
     def _make_specs(self) -> None:
-        obs = {key: Unbounded(shape=(n,), dtype=torch.float32) for key, n in FLOAT_KEYS}
-        obs.update({key: Unbounded(shape=(1,), dtype=torch.int64) for key in INT_KEYS})
-        obs.update({key: Categorical(2, shape=(1,), dtype=torch.bool) for key in BOOL_KEYS})
+        keys = set(self.emitted_keys)
+        obs = {key: Unbounded(shape=(n,), dtype=torch.float32) for key, n in FLOAT_KEYS if key in keys}
+        obs.update({key: Unbounded(shape=(1,), dtype=torch.int64) for key in INT_KEYS if key in keys})
+        obs.update({key: Categorical(2, shape=(1,), dtype=torch.bool) for key in BOOL_KEYS if key in keys})
         self.observation_spec = Composite(obs, shape=())
         self.action_spec = Bounded(low=-self.steer_limit, high=self.steer_limit, shape=(1,),
                                    dtype=torch.float32)
@@ -289,17 +313,21 @@ class WhippleBicycleEnv(EnvBase):
         P = np.asarray(self.sim.rear_contact, dtype=float)
         Q = np.asarray(self.sim.front_contact, dtype=float)
         self._s = float(path.project(P))
-        self._s_front = float(path.project(Q))
+        self._s_front = float(path.project(Q)) if self._front else 0.0
         return self._output(np.asarray(self.sim.q, dtype=float), P, Q, float(self.sim.speed),
                             float(self.sim.time), *self._distances(P, Q), reward=None, terminated=False, truncated=False,
                             window_end=False, window_full=False, solver_failed=False, clipped=False)
 
     def _distances(self, P, Q) -> tuple[float, float]:
-        """d(P, P_P0) and d(Q, P_Q0) in m for the current arc lengths."""
+        """d(P, P_P0) and d(Q, P_Q0) in m for the current arc lengths (the second is 0 when the front
+        projection is not computed)."""
         path = self.path
-        dP = P - np.asarray(path.position(self._s), dtype=float)
-        dQ = Q - np.asarray(path.position(self._s_front), dtype=float)
-        return math.hypot(dP[0], dP[1]), math.hypot(dQ[0], dQ[1])
+        x, y = path.position(self._s)
+        t0_rear = math.hypot(P[0] - x, P[1] - y)
+        if not self._front:
+            return t0_rear, 0.0
+        x, y = path.position(self._s_front)
+        return t0_rear, math.hypot(Q[0] - x, Q[1] - y)
 
     def _output(self, q, P, Q, speed, time, t0_rear, t0_front, reward, terminated, truncated, window_end,
                 window_full, solver_failed, clipped) -> TensorDictBase:
@@ -314,12 +342,19 @@ class WhippleBicycleEnv(EnvBase):
         f[18] = t0_front
         f[19] = time
         self._last_float = f
-        ints = torch.tensor([self._ride_step, self._window_step, self._full_windows, int(self.sim.clip_count) - self._clip_offset],
-                            dtype=torch.int64).split(1)
-        bools = torch.tensor([window_end, window_full, solver_failed, clipped, terminated, truncated,
-                              terminated or truncated], dtype=torch.bool).split(1)
-        source = dict(zip(_FLOAT_KEYS, torch.from_numpy(f).split(_FLOAT_SIZES)))
-        source.update(zip(_INT_BOOL_KEYS, ints + bools))
+        ints = (self._ride_step, self._window_step, self._full_windows,
+                int(self.sim.clip_count) - self._clip_offset)
+        bools = (window_end, window_full, solver_failed, clipped, terminated, truncated, terminated or truncated)
+        ft = torch.from_numpy(f)
+        if self._all_floats:
+            source = dict(zip(_FLOAT_KEYS, ft.split(_FLOAT_SIZES)))
+        else:
+            source = {k: ft[a:b] for k, (a, b) in self._emit_float}
+        if self._emit_int:
+            it = torch.tensor([ints[i] for i in self._int_index], dtype=torch.int64)
+            source.update(zip(self._emit_int, it.view(-1, 1).unbind(0)))
+        bt = torch.tensor([bools[i] for i in self._bool_index], dtype=torch.bool)
+        source.update(zip(self._bool_names, bt.view(-1, 1).unbind(0)))
         if reward is not None:  # None on reset (no reward there)
             if math.isnan(reward):
                 reward = min(1.0, max(0.0, (self.eta_y - t0_rear) / self.eta_y))
@@ -353,7 +388,8 @@ class WhippleBicycleEnv(EnvBase):
                 self._maybe_extend_path(speed)
             path = self.path
             self._s = float(path.project(P, s_hint=self._s))
-            self._s_front = float(path.project(Q, s_hint=self._s_front))
+            if self._front:
+                self._s_front = float(path.project(Q, s_hint=self._s_front))
             time = float(res.time)
         # failure thresholds (paper section 4.1): |roll| > eta_roll or d(P, P_P0) > eta_y
         t0_rear, t0_front = self._distances(P, Q)

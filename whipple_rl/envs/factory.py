@@ -7,7 +7,7 @@ from torchrl.envs import Compose, TransformedEnv
 
 from ..settings import Settings, get_settings
 from ..transforms import KeepKeys, ObservationVector, PathFollowingReward, PathPreview, YawUnitVector
-from .env import ETA_ROLL, ETA_Y, WhippleBicycleEnv
+from .env import BASE_KEYS, ETA_ROLL, ETA_Y, WhippleBicycleEnv
 
 
 def make_transforms(settings: "str | Settings" = "prop", eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL) -> Compose:
@@ -40,7 +40,13 @@ def make_env(settings: "str | Settings" = "prop", seed: Optional[int] = None, pa
     The result's "observation" is the paper's state vector (16 values, 15 for alt1).
     """
     s = get_settings(settings)
-    base = WhippleBicycleEnv(path=path, speed=speed, seed=seed, **overrides)
+    base_keys = None
+    if keys is not None:
+        keys = tuple(keys)
+        # the base env emits what the transforms read and what was asked for; KeepKeys drops the rest
+        needed = {"q", "rear_contact", "speed", "path_s", "t0_rear" if s.distance == "rear" else "t0_front"}
+        base_keys = [k for k in BASE_KEYS if k in needed or k in keys]
+    base = WhippleBicycleEnv(path=path, speed=speed, seed=seed, keys=base_keys, **overrides)
     transforms = make_transforms(s, eta_y=base.eta_y, eta_roll=base.eta_roll)
     if keys is not None:
         transforms.append(KeepKeys(keys))

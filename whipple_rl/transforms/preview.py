@@ -9,6 +9,7 @@ from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
 from ..settings import N_PREVIEW, PREVIEW_TIME
+from ..paths import preview as _preview
 from ._common import FLOAT, find_base_env, unbounded
 
 
@@ -41,16 +42,14 @@ class PathPreview(Transform):
             raise ValueError(f"n must be >= 0, got {n!r}")
         super().__init__(in_keys=["path_s", "rear_contact", "q", "speed"], out_keys=[out_key])
         self.n = int(n)
+        self._out_key = out_key
         self.spacing = spacing
         self.preview_time = float(preview_time)
 
     def compute(self, path, path_s: float, rear_contact, yaw: float, speed: float) -> np.ndarray:
         """t_P as a float64 array (n+1,) for one bicycle state (uses ``whipple_rl.paths.preview``)."""
-        from ..paths import preview
-
         ds = preview_spacing(self.spacing, speed, self.preview_time)
-        return np.asarray(preview(path, float(path_s), np.asarray(rear_contact, dtype=float), float(yaw),
-                                  ds, n=self.n), dtype=float)
+        return _preview(path, float(path_s), rear_contact, float(yaw), ds, n=self.n)
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         if next_tensordict.batch_dims:
@@ -62,12 +61,10 @@ class PathPreview(Transform):
             env = find_base_env(self)
             self.__dict__["_source_env"] = weakref.ref(env)
         path = env.path
-        s = next_tensordict.get("path_s")
-        p = next_tensordict.get("rear_contact")
-        q = next_tensordict.get("q")
-        v = next_tensordict.get("speed")
-        t = self.compute(path, s[0].item(), p.numpy(), q[2].item(), v[0].item())
-        next_tensordict.set(self.out_keys[0], torch.from_numpy(t.astype(np.float32)))
+        q = next_tensordict.get("q").numpy()
+        t = self.compute(path, next_tensordict.get("path_s").item(), next_tensordict.get("rear_contact").numpy(),
+                         q[2], next_tensordict.get("speed").item())
+        next_tensordict.set(self._out_key, torch.from_numpy(t.astype(np.float32)))
         return next_tensordict
 
     forward = _call
