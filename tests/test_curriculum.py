@@ -140,3 +140,26 @@ def test_schedule_window_inside_one_batch():
     f[0, ::90] = True
     sch2.observe(f)
     assert not sch2.window_seen
+
+
+def test_shared_curriculum_reaches_env_through_pickle(tmp_path):
+    """The ranges published by the main process reach a (pickled) worker env at its next reset."""
+    import pickle
+
+    from torchrl.envs import TransformedEnv
+
+    from whipple_rl.trainers.standin import StandinEnv
+    from whipple_rl.trainers.sync import CurriculumSync, SharedCurriculum
+
+    shared = SharedCurriculum(tmp_path / "cur.shm", create=True)
+    worker_copy = pickle.loads(pickle.dumps(shared))
+    env = TransformedEnv(StandinEnv(seed=0), CurriculumSync(worker_copy, StandinRanges.for_part, StandinRanges.lerp))
+    env.reset()
+    assert env.base_env.ranges == StandinRanges.for_part(1)
+    shared.publish(1, 2, 0.5)
+    assert env.base_env.ranges == StandinRanges.for_part(1)   # only at the next reset
+    env.reset()
+    assert env.base_env.ranges == StandinRanges.lerp(StandinRanges.for_part(1), StandinRanges.for_part(2), 0.5)
+    shared.publish(3, 3, 1.0)
+    env.reset()
+    assert env.base_env.ranges == StandinRanges.for_part(3)

@@ -25,10 +25,12 @@ def test_presets_are_data():
         Preset("x", hidden=())
 
 
-def test_smoke_run_two_workers_overlapped(tmp_path):
-    """~2000 steps through a ParallelEnv of 2 workers with collection in a background thread."""
+@pytest.mark.parametrize("collector", ["multiasync", "thread"])
+def test_smoke_run_two_workers_overlapped(tmp_path, collector):
+    """~2000 steps with 2 env worker processes, collection overlapped with learning
+    (MultiAsyncCollector, or a Collector over a ParallelEnv in a background thread)."""
     preset = PRESETS["fast"].with_(hidden=(16, 16), batch_size=32, init_random_frames=200, workers=2,
-                                   overlap=True, frames_per_batch=100, buffer_size=10_000, utd=0.25)
+                                   collector=collector, frames_per_batch=100, buffer_size=10_000, utd=0.25)
     res = train(standin_config(tmp_path, total_steps=2000, preset=preset))
     s = res.summary
     assert res.status == "done" and res.exit_code == 0

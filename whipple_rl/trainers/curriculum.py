@@ -182,6 +182,12 @@ class ValidationSchedule:
             if self.clean[w] >= self.n_max:
                 self.window_seen = True
 
+    def observe_run(self, longest_clean_run: int) -> None:
+        """Alternative to ``observe``: the longest failure-free run (steps) seen so far in any one
+        trajectory that is still going or ended without failure."""
+        if longest_clean_run >= self.n_max:
+            self.window_seen = True
+
     def due(self, step: int, widening: bool) -> bool:
         if widening or not self.window_seen:
             return False

@@ -12,6 +12,9 @@ from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 
+COLLECTORS = ("parallel", "thread", "multiasync")
+
+
 @dataclass(frozen=True)
 class Preset:
     """SAC hyper-parameters.
@@ -27,7 +30,12 @@ class Preset:
     init_random_frames: steps with uniformly random actions before learning starts.
     workers: environment worker processes (ParallelEnv); 1 = the env runs in the main process.
     alpha_init: initial entropy coefficient (tuned automatically, target entropy -dim(action)).
-    overlap: collect in a background thread while the main thread learns.
+    collector: how experience is collected (overlap of collection and learning):
+        "parallel": a TorchRL ``Collector`` over a ``ParallelEnv`` of ``workers`` processes, collection
+        and updates alternate; "thread": the same collector in a background thread (overlapped);
+        "multiasync": a TorchRL ``MultiAsyncCollector`` with ``workers`` processes that each run
+        env and policy copy and hand over whole batches (overlapped, no per-step IPC).
+        With workers == 1 the env runs in the main process ("parallel") or one worker process.
     torch_threads: intra-op threads of the learner.
     """
 
@@ -43,7 +51,7 @@ class Preset:
     init_random_frames: int = 5000
     workers: int = 2
     alpha_init: float = 1.0
-    overlap: bool = False
+    collector: str = "parallel"
     torch_threads: int = 1
 
     def __post_init__(self) -> None:
@@ -60,6 +68,8 @@ class Preset:
         if self.frames_per_batch % self.workers:
             raise ValueError(f"frames_per_batch ({self.frames_per_batch}) must be a multiple of "
                              f"workers ({self.workers})")
+        if self.collector not in COLLECTORS:
+            raise ValueError(f"collector must be one of {COLLECTORS}, got {self.collector!r}")
         if self.init_random_frames < 0:
             raise ValueError(f"init_random_frames must be >= 0, got {self.init_random_frames}")
 
@@ -83,11 +93,11 @@ class Preset:
 PRESETS: dict[str, Preset] = {
     "paper": Preset("paper", hidden=(256, 256), lr=3e-4, batch_size=256, gamma=0.99, tau=0.005,
                     buffer_size=1_000_000, utd=1.0, frames_per_batch=2, init_random_frames=5000,
-                    workers=2, overlap=False, torch_threads=2),
+                    workers=2, collector="parallel", torch_threads=2),
     # chosen by measurement on 2 cores, see docs/training.md
     "fast": Preset("fast", hidden=(128, 128), lr=3e-4, batch_size=256, gamma=0.99, tau=0.005,
                    buffer_size=1_000_000, utd=0.25, frames_per_batch=200, init_random_frames=5000,
-                   workers=2, overlap=True, torch_threads=1),
+                   workers=2, collector="multiasync", torch_threads=1),
 }
 
 

@@ -4,7 +4,7 @@ It lets the trainer be tested without the Exudyn bicycle: kinematic lateral offs
 error psi (rad) of a point driving at the reset speed v along a straight path, steered by the action
 (steering set angle, rad, bounded by +-70 deg). Keys match ``whipple_rl.envs.make_env``:
 ``"observation"`` (float32, n_obs), ``"action"`` (1,), ``("next", "reward")``, ``"done"``,
-``"terminated"`` (failure: |y| > eta_y), ``"truncated"`` (max_steps), ``"distance"`` (t0, m).
+``"terminated"`` (failure: |y| > eta_y), ``"truncated"`` (max_steps), ``"t0"`` (distance to the path, m).
 """
 from __future__ import annotations
 
@@ -51,7 +51,7 @@ class StandinEnv(EnvBase):
         self.nan_after = nan_after
         self.observation_spec = Composite(
             observation=Unbounded(shape=(self.n_obs,), dtype=torch.float32),
-            distance=Unbounded(shape=(1,), dtype=torch.float32))
+            t0=Unbounded(shape=(1,), dtype=torch.float32))
         self.action_spec = Bounded(-STEER_LIMIT, STEER_LIMIT, shape=(1,), dtype=torch.float32)
         self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32)
         self.done_spec = Composite(**{k: Categorical(2, shape=(1,), dtype=torch.bool)
@@ -75,7 +75,7 @@ class StandinEnv(EnvBase):
         o[0], o[1], o[2] = self._y, math.cos(self._psi), math.sin(self._psi)
         o[3] = self._v
         return TensorDict(observation=torch.from_numpy(o),
-                          distance=torch.tensor([abs(self._y)], dtype=torch.float32), batch_size=[])
+                          t0=torch.tensor([abs(self._y)], dtype=torch.float32), batch_size=[])
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         r = self.ranges
@@ -124,7 +124,7 @@ def standin_config(out_dir, total_steps: int = 2000, **overrides):
     from .trainer import TrainConfig
 
     preset = overrides.pop("preset", PRESETS["fast"].with_(
-        name="fast", hidden=(16, 16), batch_size=32, init_random_frames=200, workers=1, overlap=False,
+        name="fast", hidden=(16, 16), batch_size=32, init_random_frames=200, workers=1, collector="parallel",
         frames_per_batch=50, buffer_size=20_000, utd=0.25))
     env_kwargs = overrides.pop("env_kwargs", {"max_steps": 200})
     base = dict(settings="prop", seed=0, total_steps=total_steps, out_dir=str(out_dir), preset=preset,

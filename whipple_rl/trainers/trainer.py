@@ -1,9 +1,10 @@
 """The SAC training loop with curriculum, validation, checkpoints and logs.
 
 Collection: a TorchRL ``Collector`` over a ``ParallelEnv`` of ``preset.workers`` worker processes.
-With ``preset.overlap`` the collector runs in a background thread with its own copy of the actor
-(weights copied after every round of updates), so the env workers step while the main thread
-learns; otherwise collection and updates alternate. Learning: TorchRL ``SACLoss`` (twin Q, targets,
+``preset.collector`` picks how: "parallel" (collection and updates alternate), "thread" (the same
+collector in a background thread with its own actor copy) or "multiasync" (TorchRL
+``MultiAsyncCollector``: worker processes run env and policy and hand over whole batches while the
+main process learns; curriculum ranges reach them through ``sync.SharedCurriculum``). Learning: TorchRL ``SACLoss`` (twin Q, targets,
 automatic entropy tuning), ``SoftUpdate``, a ``ReplayBuffer`` (``LazyTensorStorage``, or
 ``LazyMemmapStorage`` when the buffer is checkpointed).
 """
@@ -34,7 +35,8 @@ from .presets import PRESETS, Preset
 
 EXIT_OK, EXIT_ERROR, EXIT_NAN = 0, 2, 3
 _KEEP_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
-              ("next", "terminated")]
+              ("next", "terminated"), ("collector", "traj_ids")]
+_RB_KEYS = _KEEP_KEYS[:-1]
 
 
 def default_env_factory(settings: str, seed: int | None = None, **kwargs):
@@ -66,7 +68,7 @@ class TrainConfig:
     val_ride_steps: int = 600          # 30 s at 0.05 s per control step
     eta_y: float = ETA_Y
     eta_e: float = ETA_E
-    distance_key: str = "distance"     # per-step t0 (m) in the env's ("next", key)
+    distance_key: str = "t0"           # per-step distance t0 (m) under ("next", key), as the env gives it
     # environment
     env_factory: Callable[..., Any] | None = None   # (settings, seed=..., **env_kwargs) -> EnvBase
     env_kwargs: dict = field(default_factory=dict)
@@ -86,50 +88,80 @@ class _NaNLoss(RuntimeError):
     pass
 
 
+def _worker_env(factory, settings, seed, env_kwargs, shared=None, for_part=None, lerp=None):
+    """An env for a collector worker: only the keys learning needs leave it (less copying between
+    processes); with ``shared``, a ``CurriculumSync`` transform applies the published ranges."""
+    from torchrl.envs import Compose, SelectTransform, TransformedEnv
+
+    from .sync import CurriculumSync
+
+    env = factory(settings, seed=seed, **env_kwargs)
+    transforms = [SelectTransform("observation", "reward", "done", "terminated", "truncated")]
+    if shared is not None:
+        transforms.insert(0, CurriculumSync(shared, for_part, lerp))
+    return TransformedEnv(env, Compose(*transforms))
+
+
 class _Collection:
-    """Collector over the (parallel) env; optionally runs in a background thread."""
+    """Experience collection in one of the preset's modes ("parallel", "thread", "multiasync")."""
 
-    def __init__(self, cfg: TrainConfig, actor_net_train, n_obs: int, seed_base: int, random_frames: int) -> None:
-        from torchrl.collectors import Collector
-        from torchrl.envs import ParallelEnv
-
+    def __init__(self, cfg: TrainConfig, train_actor, actor_net_train, n_obs: int, seed_base: int,
+                 random_frames: int, out: Path) -> None:
         p = cfg.preset
-        factory = cfg.env_factory or default_env_factory
-        fns = [functools.partial(factory, cfg.settings, seed=seed_base + i, **cfg.env_kwargs)
-               for i in range(p.workers)]
-        self.env = fns[0]() if p.workers == 1 else ParallelEnv(p.workers, fns, mp_start_method="spawn")
+        self.mode = p.collector
         self.workers = p.workers
-        self.overlap = p.overlap
+        self.overlap = self.mode == "thread"
         self.train_net = actor_net_train
-        if self.overlap:
-            actor, self.net = build_actor(n_obs, p.hidden)
-            self.net.load_state_dict(actor_net_train.state_dict())
-        else:
-            actor, self.net = None, actor_net_train
-        self._actor = actor
+        self.wait_s = 0.0
         self._pending_ranges = None
-        self.collector = None
-        self._collector_args = dict(frames_per_batch=p.frames_per_batch, total_frames=-1,
-                                    init_random_frames=random_frames or None,
-                                    auto_register_policy_transforms=False)
-        self._Collector = Collector
         self._queue: queue.Queue = queue.Queue(maxsize=2)
         self._stop = threading.Event()
         self._thread = None
-        self.wait_s = 0.0
+        self.collector = None
+        self.env = None
+        factory = cfg.env_factory or default_env_factory
+        common = dict(frames_per_batch=p.frames_per_batch, total_frames=-1,
+                      init_random_frames=random_frames or None)
+        if self.mode == "multiasync":
+            from torchrl.collectors import MultiAsyncCollector
 
-    def start(self, train_actor, ranges) -> None:
-        self.set_ranges(ranges)
-        self._apply_ranges()
-        policy = self._actor if self.overlap else train_actor
-        self.collector = self._Collector(self.env, policy, **self._collector_args)
+            from .sync import SharedCurriculum
+
+            self.shared = SharedCurriculum(out / ".curriculum.shm", create=True)
+            fns = [functools.partial(_worker_env, factory, cfg.settings, seed_base + i, cfg.env_kwargs,
+                                     self.shared, cfg.for_part, cfg.lerp) for i in range(p.workers)]
+            self._make = lambda: MultiAsyncCollector(fns, train_actor, **common)
+            return
+        from torchrl.collectors import Collector
+        from torchrl.envs import ParallelEnv
+
+        fns = [functools.partial(_worker_env, factory, cfg.settings, seed_base + i, cfg.env_kwargs)
+               for i in range(p.workers)]
+        self.env = fns[0]() if p.workers == 1 else ParallelEnv(p.workers, fns, mp_start_method="spawn")
+        if self.overlap:  # the collector thread gets its own copy of the actor
+            policy, self.net = build_actor(n_obs, p.hidden)
+            self.net.load_state_dict(actor_net_train.state_dict())
+        else:
+            policy, self.net = train_actor, actor_net_train
+        self._make = lambda: Collector(self.env, policy, auto_register_policy_transforms=False, **common)
+
+    def start(self, ranges_spec) -> None:
+        self.set_ranges(ranges_spec)
+        if self.mode != "multiasync":
+            self._apply_ranges()
+        self.collector = self._make()
         self._iter = iter(self.collector)
         if self.overlap:
             self._thread = threading.Thread(target=self._run, name="collector", daemon=True)
             self._thread.start()
 
-    def set_ranges(self, ranges) -> None:
-        self._pending_ranges = ranges
+    def set_ranges(self, spec) -> None:
+        """spec = (ranges object, (part_from, part_to, frac))."""
+        if self.mode == "multiasync":
+            a, b, frac = spec[1]
+            self.shared.publish(a, b, frac)
+            return
+        self._pending_ranges = spec[0]
         if not self.overlap:
             self._apply_ranges()
 
@@ -141,7 +173,9 @@ class _Collection:
             self.env.set_reset_ranges(r)
 
     def sync_weights(self) -> None:
-        if self.overlap:
+        if self.mode == "multiasync":
+            self.collector.update_policy_weights_()
+        elif self.overlap:
             with torch.no_grad():
                 for dst, src in zip(self.net.parameters(), self.train_net.parameters()):
                     dst.copy_(src)
@@ -161,6 +195,7 @@ class _Collection:
             self._queue.put(exc)
 
     def next_batch(self) -> TensorDict:
+        """The next batch, flattened to [frames] (time order within each trajectory)."""
         t0 = time.perf_counter()
         if self.overlap:
             item = self._queue.get()
@@ -170,7 +205,7 @@ class _Collection:
         else:
             batch = next(self._iter).select(*_KEEP_KEYS).clone()
         self.wait_s += time.perf_counter() - t0
-        return batch
+        return batch.reshape(-1)
 
     def close(self) -> None:
         self._stop.set()
@@ -182,7 +217,7 @@ class _Collection:
         except Exception:
             pass
         try:
-            if not getattr(self.env, "is_closed", True):
+            if self.env is not None and not getattr(self.env, "is_closed", True):
                 self.env.close()
         except Exception:
             pass
@@ -235,8 +270,7 @@ class Trainer:
         if self._resume_data is not None:
             self._restore(self._resume_data)
         self.det = deterministic_actor(self.n_obs, p.hidden)
-        self._ep_reward = np.zeros(p.workers)
-        self._ep_len = np.zeros(p.workers, dtype=np.int64)
+        self._runs: dict[int, tuple[float, int]] = {}
         self._ep_done_rewards: list[float] = []
         self._ep_done_lens: list[int] = []
         self._loggers = self._make_loggers()
@@ -430,24 +464,39 @@ class Trainer:
         self._loss_acc.append(tuple(float(out[k].detach()) for k in ("loss_actor", "loss_qvalue", "loss_alpha",
                                                                         "alpha")))
 
-    def _episode_stats(self, batch: TensorDict) -> None:
-        w = self.preset.workers
-        r = batch["next", "reward"].reshape(w, -1).numpy()
-        d = batch["next", "done"].reshape(w, -1).numpy()
-        for i in range(w):
-            for t in range(r.shape[1]):
-                self._ep_reward[i] += r[i, t]
-                self._ep_len[i] += 1
-                if d[i, t]:
-                    self._ep_done_rewards.append(float(self._ep_reward[i]))
-                    self._ep_done_lens.append(int(self._ep_len[i]))
-                    self._ep_reward[i], self._ep_len[i] = 0.0, 0
-                    self.episodes += 1
+    def _track(self, batch: TensorDict) -> None:
+        """Episode statistics and failure-free runs, per trajectory id (a failure ends a trajectory,
+        so its length so far is its failure-free run)."""
+        ids = batch["collector", "traj_ids"].reshape(-1).tolist()
+        r = batch["next", "reward"].reshape(-1).tolist()
+        d = batch["next", "done"].reshape(-1).tolist()
+        f = batch["next", "terminated"].reshape(-1).tolist()
+        runs = self._runs
+        longest = 0
+        for tid, ri, di, fi in zip(ids, r, d, f):
+            ret, n = runs.get(tid, (0.0, 0))
+            ret, n = ret + ri, n + 1
+            if not fi:
+                longest = max(longest, n)
+            if di:
+                self._ep_done_rewards.append(ret)
+                self._ep_done_lens.append(n)
+                self.episodes += 1
+                runs.pop(tid, None)
+            else:
+                runs[tid] = (ret, n)
+        self.schedule.observe_run(longest)
 
     def _learning_allowed(self) -> bool:
         need = self.preset.batch_size if self._resume_data is not None else max(
             self.preset.batch_size, self.preset.init_random_frames)
         return len(self.rb) >= need
+
+    def _ranges_spec(self):
+        c, st = self.curriculum, self.steps
+        if c.widening(st):
+            return c.ranges(st), (c.part - 1, c.part, c.widen_fraction(st))
+        return c.ranges(st), (c.part, c.part, 1.0)
 
     # -- the loop -------------------------------------------------------------------------------
     def run(self) -> TrainResult:
@@ -459,7 +508,8 @@ class Trainer:
         self._last_val = self.validations[-1]["mean_error"] if self.validations else None
         random_frames = 0 if self.steps > 0 else p.init_random_frames
         seed_base = (cfg.seed * 100_003 + self.steps) % (2**31 - p.workers)
-        self.collection = _Collection(cfg, self.sac.actor_net, self.n_obs, seed_base, random_frames)
+        self.collection = _Collection(cfg, self.sac.actor, self.sac.actor_net, self.n_obs, seed_base,
+                                      random_frames, self.out)
         self._loss_acc: list[tuple] = []
         credit = 0.0
         next_ckpt = (self.steps // cfg.checkpoint_every + 1) * cfg.checkpoint_every
@@ -471,16 +521,15 @@ class Trainer:
         ranges_key = self.curriculum.ranges_key(self.steps)
         try:
             if self.steps < cfg.total_steps:
-                self.collection.start(self.sac.actor, self.curriculum.ranges(self.steps))
+                self.collection.start(self._ranges_spec())
             while self.steps < cfg.total_steps:
                 batch = self.collection.next_batch()
                 n = batch.numel()
                 self.steps += n
                 self._session_steps += n
                 bar.update(n)
-                self.rb.extend(batch.reshape(-1))
-                self._episode_stats(batch)
-                self.schedule.observe(batch["next", "terminated"].reshape(p.workers, -1).numpy())
+                self.rb.extend(batch.select(*_RB_KEYS))
+                self._track(batch)
                 if self._learning_allowed():
                     credit += n * p.utd
                     t0 = time.perf_counter()
@@ -492,13 +541,13 @@ class Trainer:
                 key = self.curriculum.ranges_key(self.steps)
                 if key != ranges_key:
                     ranges_key = key
-                    self.collection.set_ranges(self.curriculum.ranges(self.steps))
+                    self.collection.set_ranges(self._ranges_spec())
                 if self.schedule.due(self.steps, self.curriculum.widening(self.steps)):
                     self._do_validation()
                     key = self.curriculum.ranges_key(self.steps)
                     if key != ranges_key:
                         ranges_key = key
-                        self.collection.set_ranges(self.curriculum.ranges(self.steps))
+                        self.collection.set_ranges(self._ranges_spec())
                 for cb in self.callbacks:
                     cb(self)
                 if self.steps >= next_log:
