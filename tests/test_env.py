@@ -259,3 +259,12 @@ def test_random_path_grows_during_the_ride():
     assert new.length > path.length + 50.0
     s = np.linspace(0.0, path.length, 50)
     np.testing.assert_allclose(new.position(s), path.position(s), atol=1e-9)
+
+
+def test_base_env_key_subset():
+    env = WhippleBicycleEnv(seed=0, keys=["q", "window_end"])
+    check_env_specs(env)
+    td = env.rollout(2)
+    assert set(td["next"].keys()) == {"q", "window_end", "reward", "done", "terminated", "truncated"}
+    with pytest.raises(ValueError, match="not keys"):
+        WhippleBicycleEnv(keys=["q", "kappa"])
