@@ -140,15 +140,16 @@ print("rewards of a random rollout:", np.round(roll["next", "reward"].squeeze(-1
 #
 # `TrainConfig(env_factory=...)` trains on any env that has an `"observation"`, the action of the
 # Whipple env, `"terminated"` and the distance `"t0"` (for the curriculum's validation rides).
-# With one worker (`workers=1`) the env runs in this process, so the factory needs no pickling. The
-# `"fast"` preset is shrunk here to make this a smoke run; see tutorial 3 for a real run.
+# The `"paper"` preset collects and learns in turns; with one worker (`workers=1`) its env runs in
+# this process, so the factory defined in this script needs no pickling. We shrink the preset to a
+# smoke run (small networks, a quarter update per step); see tutorial 3 for a real run.
 
 # %%
 from whipple_rl.trainers.presets import get_preset
 from whipple_rl.trainers.trainer import TrainConfig, train
 
-preset = get_preset("fast").with_(hidden=(64, 64), batch_size=64, workers=1, frames_per_batch=100, overlap=False,
-                                  init_random_frames=200 if SHORT else 5000)
+preset = get_preset("paper").with_(hidden=(64, 64), batch_size=64, utd=0.25, workers=1, frames_per_batch=100,
+                                   torch_threads=1, init_random_frames=200 if SHORT else 5000)
 cfg = TrainConfig(settings="prop", seed=0, total_steps=500 if SHORT else 50_000, out_dir=str(OUT / "run"),
                   preset=preset, env_factory=make_curvature_env, progress=not SHORT, export=False,
                   checkpoint_every=10_000, log_every=500)

@@ -92,13 +92,15 @@ plt.close(fig)
 from whipple_rl.trainers.presets import PRESETS, get_preset
 from whipple_rl.trainers.trainer import TrainConfig, train
 
-print({name: (p.hidden, p.utd, p.workers) for name, p in PRESETS.items()})
+for name, p in PRESETS.items():
+    print(name, p.to_dict())
 run_dir = OUT / "prop-0"
 shutil.rmtree(run_dir, ignore_errors=True)   # a run folder that holds a run must be resumed, not restarted
 
 if SHORT:
-    preset = get_preset("fast").with_(hidden=(32, 32), batch_size=64, workers=1, frames_per_batch=100,
-                                      overlap=False, init_random_frames=200)
+    # the paper's preset, shrunk: tiny networks, one env in this process, collection and updates in turns
+    preset = get_preset("paper").with_(hidden=(32, 32), batch_size=64, utd=0.25, workers=1, frames_per_batch=100,
+                                       torch_threads=1, init_random_frames=200)
     # shortened validation rule: validate after 20 steps without failure, rides of 2 s
     rule = dict(n_max=20, min_gap=200, val_rides=2, val_ride_steps=40, log_every=100, checkpoint_every=200)
     first, second = 400, 600
