@@ -211,6 +211,10 @@ def on_page_markdown(markdown, page, config, files):
         if not src.exists():
             raise FileNotFoundError(f"{page.file.src_path}: tutorial script {src} not found")
         images = src.parent / "img" / src.stem
-        return percent_to_markdown(src.read_text(encoding="utf-8"), images, f"img/{src.stem}/")
+        rel = f"docs/tutorials/{src.name}"
+        tip = (f'!!! tip "Run it"\n    `python {rel}` runs the full form, `WHIPPLE_RL_TUTORIAL_SHORT=1 python {rel}` '
+               f"the short form that the tests run (`tests/test_tutorials.py`); outputs go to `tutorial-output/` "
+               f"in the current folder. As a notebook: `jupytext --to notebook {rel}`.\n\n")
+        return tip + percent_to_markdown(src.read_text(encoding="utf-8"), images, f"img/{src.stem}/")
 
     return _DIRECTIVE.sub(expand, markdown)
