@@ -77,8 +77,10 @@ def deviation(a, b) -> dict:
             "position": float(np.hypot(a[:, 10] - b[:, 10], a[:, 11] - b[:, 11]).max())}
 
 
-SETTINGS = {
-    "EP rho0.7 modN rtol1e-8 (initial default)": {},
+BASE = {"spectral_radius": 0.7, "newton_relative_tolerance": 1e-8}  # starting point (measured-facts)
+VARIANTS = {
+    "EP rho0.7 modN rtol1e-8 (starting point)": {},
+    "EP rho0.8 rtol1e-6 (chosen default)": {"spectral_radius": 0.8, "newton_relative_tolerance": 1e-6},
     "EP full Newton": {"modified_newton": False},
     "EP Jacobian every step": {"jacobian_update_per_step": True},
     "EP rtol 1e-6": {"newton_relative_tolerance": 1e-6},
@@ -86,6 +88,8 @@ SETTINGS = {
     "EP rho 0.5": {"spectral_radius": 0.5},
     "EP rho 0.8": {"spectral_radius": 0.8},
     "EP rho 0.9": {"spectral_radius": 0.9},
+    "EP rho 0.9 rtol 1e-6": {"spectral_radius": 0.9, "newton_relative_tolerance": 1e-6},
+    "EP rho 0.8 rtol 1e-5": {"spectral_radius": 0.8, "newton_relative_tolerance": 1e-5},
     "EP no adaptive step": {"adaptive_step": False},
     "EP step 0.01 x 5": {"step_size": 0.01, "steps_per_control": 5},
     "LG rho0.7 modN rtol1e-8": {"node_type": "RotVecLG"},
@@ -95,9 +99,8 @@ SETTINGS = {
     "LG rtol 1e-4": {"node_type": "RotVecLG", "newton_relative_tolerance": 1e-4},
     "LG rho 0.8 rtol 1e-5": {"node_type": "RotVecLG", "newton_relative_tolerance": 1e-5, "spectral_radius": 0.8},
     "LG rho 0.9 rtol 1e-5": {"node_type": "RotVecLG", "newton_relative_tolerance": 1e-5, "spectral_radius": 0.9},
-    "LG step 0.01 x 5 rtol 1e-5": {"node_type": "RotVecLG", "newton_relative_tolerance": 1e-5,
-                                   "step_size": 0.01, "steps_per_control": 5},
 }
+SETTINGS = {name: {**BASE, **kw} for name, kw in VARIANTS.items()}
 
 
 def main() -> None:

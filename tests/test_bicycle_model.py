@@ -208,3 +208,18 @@ def test_steer_set_clipped_counted_and_nan_rejected():
         with pytest.raises(ValueError, match="steer_set"):
             sim.step(bad)
     assert sim.clip_count == before + 2
+
+
+def test_yaw_rate_matches_rigid_motion_of_contact_points():
+    """With roll and steer rates zero, PQ turns rigidly with yaw: v_Q - v_P = yaw_rate e_z x r_PQ."""
+    for roll, steer, speed in [(0.0, 0.3, 4.0), (0.4, -0.8, 6.0), (-45 * DEG, 70 * DEG, 2.0)]:
+        p = kin.pose(0.3, roll, steer)
+        vel = kin.body_velocities(p, 0.0, 0.0, speed / 0.35)
+        mu1 = kin.front_contact_direction(roll, steer) + 0.3
+        r_pq = p.Q - p.P
+        x_t1 = p.R_T1[:, 0]
+        v_p = vel.theta_R_rate * 0.3  # rear contact speed
+        v_q = speed * np.array([math.cos(mu1), math.sin(mu1), 0.0])
+        assert np.allclose(v_q - v_p * x_t1, vel.yaw_rate * np.cross([0, 0, 1.0], r_pq), atol=1e-12)
+        # the paper's form yaw_rate = v sin(mu_1 - yaw) / w holds with the longitudinal part of r_PQ
+        assert vel.yaw_rate == pytest.approx(speed * math.sin(mu1 - 0.3) / np.dot(r_pq, x_t1), rel=1e-10)
