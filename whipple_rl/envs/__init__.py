@@ -3,12 +3,12 @@
 ``make_env(settings)`` gives the transformed env of one of the paper's settings; ``WhippleBicycleEnv``
 is the base env; ``ResetRanges`` the reset/curriculum ranges. See docs/environment.md.
 """
-from .env import ETA_ROLL, ETA_Y, N_MAX, N_MIN, STEER_LIMIT, WhippleBicycleEnv
+from .env import BASE_KEYS, ETA_ROLL, ETA_Y, N_MAX, N_MIN, STEER_LIMIT, WhippleBicycleEnv
 from .factory import TRAINING_KEYS, make_env, make_transforms
 from .parallel import PoliteParallelEnv, make_parallel_env
 from .ranges import SPEED_PARTS, ResetRanges
 
-__all__ = ["WhippleBicycleEnv", "ResetRanges", "make_env", "make_transforms", "TRAINING_KEYS",
+__all__ = ["WhippleBicycleEnv", "BASE_KEYS", "ResetRanges", "make_env", "make_transforms", "TRAINING_KEYS",
            "make_parallel_env", "PoliteParallelEnv", "ETA_Y", "ETA_ROLL",
            "N_MAX", "N_MIN", "STEER_LIMIT", "SPEED_PARTS"]
 

@@ -9,10 +9,11 @@ measured in chunks alternating with the env's; each rate is its fastest chunk's 
 shared; the bicycle section does the same). ``env_vs_sim_ratio`` = env / bare simulation.
 ``env_overhead_ratio`` = env_steps_per_s / ``control_steps_per_s`` of the bicycle section (when that
 section ran before this one; target >= 0.8).
-``env_training_keys_steps_per_s``: the same env with ``keys=TRAINING_KEYS``.
 ``parallel_env_steps_per_s``: ``make_parallel_env(2)`` (ParallelEnv whose parent sleeps between polls),
 total steps per second of both workers; ``parallel_speedup`` = parallel / single (target >= 1.6);
-full run only: ``parallel_env_steps_per_s_spinning`` for TorchRL's stock ParallelEnv.
+full run only: ``env_training_keys_steps_per_s`` and ``parallel_env_training_keys_steps_per_s`` with
+``keys=TRAINING_KEYS``, ``parallel_env_steps_per_s_spinning`` for TorchRL's stock ParallelEnv.
+Every rate is its fastest chunk's (the machine may be shared; the bicycle section does the same).
 """
 from __future__ import annotations
 
@@ -85,16 +86,21 @@ class _SimStepper:
         return total
 
 
-def measure_env(n_steps: int = 1000, settings: str = "prop", seed: int = 0, keys=None) -> float:
-    """Steps per second of the transformed env in this process."""
+def _best_rate(stepper: "_Stepper", n_steps: int, chunks: int, steps_per_call: int = 1) -> float:
+    """Steps per second of the fastest of ``chunks`` chunks of n_steps / chunks calls."""
+    per = max(1, n_steps // chunks)
+    return steps_per_call * per / min(stepper.run(per) for _ in range(chunks))
+
+
+def measure_env(n_steps: int = 1000, settings: str = "prop", seed: int = 0, keys=None, chunks: int = 10) -> float:
+    """Steps per second of the transformed env in this process (fastest chunk)."""
     from .factory import make_env
 
     env = make_env(settings, seed=seed, speed=BENCH_SPEED, keys=keys)
     try:
-        dt = _Stepper(env).run(n_steps)
+        return _best_rate(_Stepper(env), n_steps, chunks)
     finally:
         env.close()
-    return n_steps / dt
 
 
 def measure_env_and_sim(n_steps: int = 1000, chunks: int = 10, settings: str = "prop", seed: int = 0,
@@ -136,9 +142,9 @@ def measure_env_and_sim(n_steps: int = 1000, chunks: int = 10, settings: str = "
 
 
 def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = "prop", seed: int = 0,
-                     polite: bool = True, keys=None) -> float:
-    """Total steps per second of a ParallelEnv(num_workers) of transformed envs (n_steps per worker);
-    ``polite=False``: TorchRL's stock ParallelEnv."""
+                     polite: bool = True, keys=None, chunks: int = 10) -> float:
+    """Total steps per second of a ParallelEnv(num_workers) of transformed envs (n_steps per worker,
+    fastest chunk); ``polite=False``: TorchRL's stock ParallelEnv."""
     from torchrl.envs import ParallelEnv
 
     from .factory import make_env
@@ -149,10 +155,9 @@ def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = 
                mp_start_method="fork")
     try:
         penv.set_seed(seed)
-        dt = _Stepper(penv).run(n_steps)
+        return _best_rate(_Stepper(penv), n_steps, chunks, steps_per_call=num_workers)
     finally:
         penv.close()
-    return num_workers * n_steps / dt
 
 
 def run(quick: bool = False, context: Optional[dict] = None) -> dict:
@@ -162,7 +167,7 @@ def run(quick: bool = False, context: Optional[dict] = None) -> dict:
     torch.set_num_threads(1)
     n = 150 if quick else 1500
     single, share, sim = measure_env_and_sim(n, chunks=3 if quick else 15)
-    parallel = measure_parallel(n)
+    parallel = measure_parallel(n, chunks=3 if quick else 15)
     out = {"env_steps_per_s": single, "env_sim_share": share, "env_sim_steps_per_s": sim,
            "env_vs_sim_ratio": single / sim,
            "parallel_env_steps_per_s": parallel, "parallel_speedup": parallel / single}
@@ -170,6 +175,7 @@ def run(quick: bool = False, context: Optional[dict] = None) -> dict:
     if control:
         out["env_overhead_ratio"] = single / float(control)
     if not quick:
-        out["env_training_keys_steps_per_s"] = measure_env(n, keys=TRAINING_KEYS)
-        out["parallel_env_steps_per_s_spinning"] = measure_parallel(n, polite=False)
+        out["env_training_keys_steps_per_s"] = measure_env(n, keys=TRAINING_KEYS, chunks=15)
+        out["parallel_env_training_keys_steps_per_s"] = measure_parallel(n, keys=TRAINING_KEYS, chunks=15)
+        out["parallel_env_steps_per_s_spinning"] = measure_parallel(n, polite=False, chunks=15)
     return out
