@@ -285,3 +285,34 @@ def test_eigenvalues_at_training_step_size():
     for v in (2.0, 5.0, 8.0):
         lam = linearized_eigenvalues(v, step_size=cfg.step_size, spectral_radius=cfg.spectral_radius)
         assert match(lam, reference_eigenvalues(v)) < 0.02
+
+
+def test_reset_after_real_solver_failure_recovers_exactly():
+    """A violent ride at 7 m/s with bang-bang steering from 57 deg roll ends in a Newton failure;
+    after reset the simulation reproduces a fresh one exactly."""
+    sim = BicycleSimulation()
+    sim.reset(minimal_state(speed=7.0, roll=1.0, roll_rate=1.0))
+    for i in range(100):
+        res = sim.step(1.2 if i % 2 else -1.2)
+        if not res.ok:
+            break
+    assert not res.ok and res.message and sim.failed
+    q0 = minimal_state(speed=4.0, roll=0.01)
+    sim.reset(q0)
+    fresh = BicycleSimulation()
+    fresh.reset(q0)
+    for _ in range(10):
+        a, b = sim.step(0.1), fresh.step(0.1)
+        assert a.ok and b.ok
+    assert np.array_equal(a.q, b.q) and a.time == b.time
+
+
+def test_steer_set_accepts_numpy_scalars_and_one_element_arrays():
+    sim = BicycleSimulation()
+    sim.reset(minimal_state(speed=4.0))
+    assert sim.step(np.float32(0.1)).steer_set == pytest.approx(0.1)
+    assert sim.step(np.array([0.2])).steer_set == pytest.approx(0.2)
+    with pytest.raises(ValueError, match="steer_set"):
+        sim.step(np.array([0.1, 0.2]))
+    with pytest.raises(ValueError, match="steer_set"):
+        sim.step("left")

@@ -331,10 +331,16 @@ class BicycleSimulation:
         Values outside +-STEER_SET_LIMIT are clipped (``clipped=True``, ``clip_count`` += 1);
         NaN or inf raises ValueError. Solver failures are reported with ``ok=False``.
         """
-        try:
-            value = float(steer_set)
-        except (TypeError, ValueError):
-            raise ValueError(f"steer_set must be a real number, got {steer_set!r}") from None
+        if type(steer_set) is float:
+            value = steer_set
+        else:
+            try:
+                arr = np.asarray(steer_set, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"steer_set must be a real number, got {steer_set!r}") from None
+            if arr.size != 1:
+                raise ValueError(f"steer_set must be a single number, got shape {arr.shape}")
+            value = float(arr.reshape(-1)[0])
         if not math.isfinite(value):
             raise ValueError(f"steer_set must be finite, got {steer_set!r}")
         clipped = abs(value) > STEER_SET_LIMIT
