@@ -166,7 +166,7 @@ def test_models_roundtrip(tmp_path, models):
 def test_estimate_path_on_exact_geometry(fit, kappa):
     for e_y, e_yaw, ds in [(0.3, 0.05, 0.8), (-0.2, -0.1, 1.8), (0.0, 0.0, 2.8)]:
         t = preview_from_geometry(e_y, e_yaw, kappa, 0.0, ds)
-        off, head, k = estimate_path(t, ds, PreviewUse(fit=fit))
+        off, head, k = estimate_path(t, ds, PreviewUse(fit=fit, points=4))
         assert off == pytest.approx(e_y, abs=1e-9 if fit == "arc" else 2e-3)
         if fit == "arc":  # exact for arcs whatever the turned angle
             assert head == pytest.approx(e_yaw, abs=1e-4)
@@ -178,9 +178,27 @@ def test_estimate_path_on_exact_geometry(fit, kappa):
 
 def test_estimate_path_broadcasts():
     t = np.stack([preview_from_geometry(0.1 * i, 0.0, 0.05, 0.0, 1.0) for i in range(6)]).reshape(2, 3, 5)
-    off, head, k = estimate_path(t, np.ones((2, 3)))
+    off, head, k = estimate_path(t, np.ones((2, 3)), PreviewUse(points=4))
     assert off.shape == head.shape == k.shape == (2, 3)
     np.testing.assert_allclose(k, 0.05, atol=1e-6)
+
+
+def test_estimate_path_chooses_points_by_speed():
+    # the path turns harder further ahead: the fit over fewer points sees less curvature
+    def kappa(s):
+        return 0.02 * s
+    speeds = np.array([2.0, 4.5, 6.5])
+    auto = PreviewUse()
+    for ds, expected in ((0.4 * speeds, [3, 3, 3]), (np.full(3, 2.0), [2, 3, 4])):
+        t = np.stack([preview_from_geometry(0.0, 0.0, kappa, 0.0, d) for d in ds])
+        got = estimate_path(t, ds, auto, speed=speeds)
+        for j, m in enumerate(expected):
+            fixed = estimate_path(t[j], ds[j], PreviewUse(points=m), speed=speeds[j])
+            np.testing.assert_allclose([g[j] for g in got], fixed)
+    with pytest.raises(ValueError, match="pass speed"):
+        estimate_path(t, ds, auto)
+    with pytest.raises(ValueError, match="horizon"):
+        PreviewUse(horizon=0.0)
 
 
 @pytest.mark.parametrize("name", sorted(SETTINGS))

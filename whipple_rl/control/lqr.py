@@ -241,7 +241,12 @@ class PreviewUse:
     The preview points lie at arc lengths sigma_i = i * ds along the path from P_P0 (ds from the
     settings: v * 0.4 s or a constant distance); t_Pi is their lateral coordinate in the yaw frame.
     t_P0 gives the offset directly; heading and curvature come from a least-squares fit of the
-    points 1..``points`` (t_P0 held exact):
+    points 1..m (t_P0 held exact), m = ``points``, or with ``points=None`` (default) the fewest
+    points that reach ``horizon`` seconds of travel ahead (m = ceil(v horizon / ds), at least 2,
+    at most all): 3 points (1.2 s) with the velocity-scaled spacing of the paper's settings,
+    2..4 with the constant 2 m spacing (alt2) depending on the speed. A longer fit averages the
+    curvature too far ahead (turns in early), a shorter one sees curvature changes late
+    (benchmark path, 4.5 m/s: mean distance 0.014 m with 3 points, 0.021 m with 4, 0.042 m with 2).
 
     fit="arc" (default): a circular arc t(sigma) = t_P0 + (cos h - cos(h + kappa sigma)) / kappa with
       relative heading h and curvature kappa (Gauss-Newton from the quadratic fit); exact on lines
@@ -254,17 +259,26 @@ class PreviewUse:
     """
 
     fit: str = "arc"
-    points: int = 4
+    points: "int | None" = None
+    horizon: float = 1.2
     curvature_lookahead: float = 0.4
     feedforward: bool = True
     max_curvature: float = 0.25
 
+    @property
+    def min_points(self) -> int:
+        """Fewest preview points after t_P0 the fit needs."""
+        return 3 if self.fit == "cubic" else 2
+
     def __post_init__(self) -> None:
         if self.fit not in ("arc", "quadratic", "cubic"):
             raise ValueError(f"fit must be 'arc', 'quadratic' or 'cubic', got {self.fit!r}")
-        need = 3 if self.fit == "cubic" else 2
-        if not (isinstance(self.points, (int, np.integer)) and self.points >= need):
-            raise ValueError(f"points must be an integer >= {need} for fit={self.fit!r}, got {self.points!r}")
+        need = self.min_points
+        if self.points is not None and not (isinstance(self.points, (int, np.integer)) and self.points >= need):
+            raise ValueError(f"points must be None or an integer >= {need} for fit={self.fit!r}, "
+                             f"got {self.points!r}")
+        if not (np.isfinite(self.horizon) and self.horizon > 0):
+            raise ValueError(f"horizon must be > 0 s, got {self.horizon!r}")
         if not self.curvature_lookahead >= 0:
             raise ValueError(f"curvature_lookahead must be >= 0 s, got {self.curvature_lookahead!r}")
         if not self.max_curvature > 0:
@@ -289,12 +303,34 @@ def estimate_path(t: np.ndarray, spacing, use: PreviewUse = PreviewUse(), speed=
     """
     t = np.asarray(t, dtype=float)
     n = t.shape[-1] - 1
-    if use.points > n:
-        raise ValueError(f"PreviewUse.points={use.points} but the preview has only {n} points after t_P0")
     ds = np.asarray(spacing, dtype=float)
     if np.any(~(ds > 0)):
         raise ValueError(f"preview spacing must be > 0 m, got {spacing!r}")
-    m = use.points
+    if n < use.min_points:
+        raise ValueError(f"the preview has {n} points after t_P0; fit={use.fit!r} needs {use.min_points}")
+    if use.points is not None:
+        if use.points > n:
+            raise ValueError(f"PreviewUse.points={use.points} but the preview has only {n} points after t_P0")
+        return _estimate_fixed(t, ds, use.points, use, speed)
+    if speed is None:
+        raise ValueError("PreviewUse(points=None) chooses the points by speed: pass speed")
+    v = np.abs(np.asarray(speed, dtype=float))
+    m = np.clip(np.ceil(v * use.horizon / ds - 1e-9), use.min_points, n).astype(int)
+    m = np.broadcast_to(m, t.shape[:-1])
+    out = None
+    for k in np.unique(m):
+        res = _estimate_fixed(t, ds, int(k), use, speed)
+        if out is None:
+            out = [np.array(r, dtype=float, copy=True) for r in res]
+        else:
+            sel = m == k
+            for o, r in zip(out, res):
+                o[sel] = np.broadcast_to(r, o.shape)[sel]
+    return tuple(o[()] if o.ndim == 0 else o for o in out)
+
+
+def _estimate_fixed(t, ds, m: int, use: PreviewUse, speed):
+    """estimate_path with a fixed number m of preview points after t_P0."""
     i = np.arange(1, m + 1, dtype=float)
     order = 3 if use.fit == "cubic" else 2
     X = np.stack([i ** p for p in range(1, order + 1)], axis=1)  # (points, order), in units of ds
@@ -402,7 +438,7 @@ class LQRController:
         self.layout = ObservationLayout.from_names(self.feature_names)
         self.weights = weights if isinstance(weights, LQRWeights) else LQRWeights(**(weights or {}))
         self.preview = preview if isinstance(preview, PreviewUse) else PreviewUse(**(preview or {}))
-        if self.preview.points > len(self.layout.preview) - 1:
+        if self.preview.points is not None and self.preview.points > len(self.layout.preview) - 1:
             raise ValueError(f"preview.points={self.preview.points} exceeds the {len(self.layout.preview) - 1} "
                              f"preview points of settings {self.settings!r}")
         if models is None or not isinstance(models, LinearModels):
