@@ -3,11 +3,45 @@ from __future__ import annotations
 
 from typing import Optional
 
-from torchrl.envs import Compose, TransformedEnv
+from torchrl.envs import Compose, Transform, TransformedEnv
 
 from ..settings import Settings, get_settings
 from ..transforms import KeepKeys, ObservationVector, PathFollowingReward, PathPreview, YawUnitVector
 from .env import BASE_KEYS, ETA_ROLL, ETA_Y, WhippleBicycleEnv
+
+
+def _forward_only(t) -> bool:
+    """True when a transform changes nothing on the way in (no inverse keys, no own inverse pass)."""
+    if isinstance(t, Compose):
+        return all(_forward_only(c) for c in t.transforms)
+    return (not t.in_keys_inv and type(t)._inv_call is Transform._inv_call
+            and type(t).inv is Transform.inv)
+
+
+class WhippleTransformedEnv(TransformedEnv):
+    """A TransformedEnv that skips TorchRL's inverse pass when no transform has one.
+
+    TorchRL's ``TransformedEnv._step`` clones the input tensordict for the inverse transforms and
+    completes the done keys again, about 35 us per step; with forward-only transforms (all of
+    ``make_transforms``) and a plain step (no partial-step mask, no preset "next") the result is the
+    same without that work, so this class calls the base env and the transforms directly then and
+    falls back to TorchRL's path otherwise (e.g. after appending an action transform).
+    """
+
+    _forward_sig = None
+    _forward_ok = False
+
+    def _step(self, tensordict):
+        transforms = self.transform.transforms if isinstance(self.transform, Compose) else [self.transform]
+        sig = tuple(map(id, transforms))
+        if sig != self._forward_sig:
+            self._forward_ok = all(_forward_only(t) for t in transforms)
+            self._forward_sig = sig
+        if (self._forward_ok and tensordict.get("_step", None) is None
+                and tensordict.get("next", None) is None):
+            next_tensordict = self.base_env._step(tensordict)
+            return self.transform._step(tensordict, next_tensordict)
+        return super()._step(tensordict)
 
 
 def make_transforms(settings: "str | Settings" = "prop", eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL) -> Compose:
@@ -30,7 +64,7 @@ TRAINING_KEYS = ("observation", "t0", "ride_step", "window_step", "window_end", 
 
 
 def make_env(settings: "str | Settings" = "prop", seed: Optional[int] = None, path=None,
-             speed: Optional[float] = None, keys=None, **overrides) -> TransformedEnv:
+             speed: Optional[float] = None, keys=None, **overrides) -> WhippleTransformedEnv:
     """The Whipple bicycle env with the transforms of ``settings`` ("prop", "alt1" .. "alt5").
 
     ``keys``: None keeps every key (docs/environment.md); a sequence (e.g. ``TRAINING_KEYS``) keeps
@@ -50,6 +84,6 @@ def make_env(settings: "str | Settings" = "prop", seed: Optional[int] = None, pa
     transforms = make_transforms(s, eta_y=base.eta_y, eta_roll=base.eta_roll)
     if keys is not None:
         transforms.append(KeepKeys(keys))
-    env = TransformedEnv(base, transforms)
+    env = WhippleTransformedEnv(base, transforms)
     env.settings = s
     return env
