@@ -11,7 +11,7 @@ computed from minimal coordinates and re-initialises the solver's initial condit
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
