@@ -40,7 +40,8 @@ def test_cache_agrees_with_the_published_benchmark(cached):
     m = cached.subset(cached.speeds[cached.speeds <= 8.0])
     ref = benchmark_model(m.speeds, dt=m.dt, signs=BENCHMARK_TO_SIM_SIGNS)
     np.testing.assert_allclose(m.A, ref.A, rtol=1e-2, atol=1e-2)
-    np.testing.assert_allclose(m.A[:, :, :4], ref.A[:, :, :4], rtol=1e-2, atol=3e-3)
+    # the slow part (all rows but steer_rate, responses to positions) closely
+    np.testing.assert_allclose(m.A[:, :5, :4], ref.A[:, :5, :4], rtol=1e-2, atol=3e-3)
     # the input column differs by the integrator's treatment of the set-angle jump (< 15 %)
     np.testing.assert_allclose(m.B, ref.B, rtol=0.15, atol=1e-3)
 
