@@ -121,3 +121,18 @@ def test_path_termination_transform_is_stricter():
     td = env.reset()
     nxt = env.step(td.set("action", torch.zeros(1)))["next"]
     assert nxt["terminated"].item() and nxt["done"].item()
+
+
+def test_tensor_only_transforms_on_a_batched_parent():
+    from torchrl.envs import Compose, SerialEnv, TransformedEnv
+    from torchrl.envs.utils import check_env_specs
+
+    from whipple_rl.envs import WhippleBicycleEnv
+
+    env = TransformedEnv(SerialEnv(2, lambda: WhippleBicycleEnv(seed=0)),
+                         Compose(YawUnitVector(), PathFollowingReward(chi1=0.5),
+                                 ObservationVector(["q_prime", "t0"], "obs")))
+    check_env_specs(env)
+    td = env.rollout(3)
+    assert td["next", "obs"].shape == (2, 3, 12) and td["next", "reward"].shape == (2, 3, 1)
+    env.close()

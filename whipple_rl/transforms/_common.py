@@ -10,9 +10,11 @@ FLOAT = torch.float32
 
 
 def unbounded(n: int, dtype: torch.dtype = FLOAT, like=None) -> Unbounded:
-    """An Unbounded spec of shape (n,), on the device of ``like`` (a spec) when given."""
+    """An Unbounded spec of shape (*batch, n): the batch dims and device of ``like`` (a spec) when
+    given, so that the transforms also declare correct specs on batched parents."""
     device = getattr(like, "device", None)
-    return Unbounded(shape=(n,), dtype=dtype, device=device)
+    batch = tuple(like.shape[:-1]) if like is not None else ()
+    return Unbounded(shape=(*batch, n), dtype=dtype, device=device)
 
 
 def find_base_env(transform) -> Any:
