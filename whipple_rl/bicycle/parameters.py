@@ -169,12 +169,16 @@ class SimulationConfig:
     jacobian_update_per_step: bool = False  #: modified Newton: new Jacobian at every integration step
     index2_constraints: bool = False  #: generalised-alpha with index-2 constraints (Exudyn option)
     adaptive_step: bool = True        #: let Exudyn halve the step when Newton fails
+    min_step_fraction: float = 1.0 / 64.0  #: smallest adaptive step = step_size * this (bounds a control step's cost)
     node_type: str = "EP"             #: rigid body nodes: "EP" (Euler parameters) or "RotVecLG" (Lie group)
 
     def __post_init__(self) -> None:
         _check_finite(self, ["step_size", "gravity", "spectral_radius", "newton_relative_tolerance",
-                             "newton_absolute_tolerance"])
-        _check_positive(self, ["step_size", "newton_relative_tolerance", "newton_absolute_tolerance"])
+                             "newton_absolute_tolerance", "min_step_fraction"])
+        _check_positive(self, ["step_size", "newton_relative_tolerance", "newton_absolute_tolerance",
+                               "min_step_fraction"])
+        if self.min_step_fraction > 1.0:
+            raise ValueError(f"SimulationConfig.min_step_fraction must be <= 1, got {self.min_step_fraction!r}")
         if not isinstance(self.steps_per_control, int) or self.steps_per_control < 1:
             raise ValueError(f"SimulationConfig.steps_per_control must be an int >= 1, got {self.steps_per_control!r}")
         if not isinstance(self.newton_max_iterations, int) or self.newton_max_iterations < 1:

@@ -219,6 +219,10 @@ class BicycleSimulation:
         ti.verboseMode = 0
         ti.verboseModeFile = 0
         ti.adaptiveStep = cfg.adaptive_step
+        # bounded step reduction: a control step costs at most 1/min_step_fraction times the usual
+        # number of steps (Exudyn's default 1e-8 s could make one control step last for minutes)
+        ti.minimumStepSize = cfg.step_size * cfg.min_step_fraction
+        ti.adaptiveStepRecoveryIterations = max(ti.adaptiveStepRecoveryIterations, cfg.newton_max_iterations // 2)
         ti.generalizedAlpha.spectralRadius = cfg.spectral_radius
         ti.generalizedAlpha.computeInitialAccelerations = True
         ti.generalizedAlpha.useIndex2Constraints = cfg.index2_constraints
