@@ -48,3 +48,9 @@ def test_register_is_idempotent():
     register_envs()
     register_envs()
     assert ENV_ID in gymnasium.registry
+
+
+def test_module_prefixed_id():
+    env = gymnasium.make("whipple_rl.envs:WhippleBicycle-v0", settings="alt1")
+    assert env.observation_space.shape == (15,)
+    env.close()
