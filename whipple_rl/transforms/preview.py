@@ -78,6 +78,14 @@ class PathPreview(Transform):
         state.pop("_source_env", None)
         return state
 
+    def set_container(self, container) -> None:
+        self.__dict__.pop("_source_env", None)  # attached elsewhere: find the base env again
+        super().set_container(container)
+
+    def empty_cache(self) -> None:
+        self.__dict__.pop("_source_env", None)
+        super().empty_cache()
+
     def transform_observation_spec(self, observation_spec):
         like = observation_spec["q"]
         observation_spec[self.out_keys[0]] = unbounded(self.n + 1, FLOAT, like=like)
