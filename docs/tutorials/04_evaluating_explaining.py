@@ -15,7 +15,8 @@
 # We compare two policies with the same interface: the LQR baseline and a hand-written
 # steer-into-the-lean rule (replace them by your run folders or `policy.pt` files). With
 # `WHIPPLE_RL_TUTORIAL_SHORT=1` the sweep uses six speeds and short random rides only, and SHAP
-# explains few observations. Outputs go to `tutorial-output/04/`.
+# explains few observations; the full form (the paper's 21 speeds, three random paths per speed)
+# takes several minutes. Outputs go to `tutorial-output/04/`.
 
 # %%
 import json

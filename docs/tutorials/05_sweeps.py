@@ -14,7 +14,9 @@
 # agents together, and shows how to spread the same grid over a Ray cluster.
 #
 # With `WHIPPLE_RL_TUTORIAL_SHORT=1` the grid is two settings x one seed of 300 steps each (the
-# agents learn nothing; the mechanics run). Outputs go to `tutorial-output/05/`.
+# agents learn nothing; the mechanics run). The full form is the paper's whole grid, 30 runs of
+# 2 million steps: days of CPU time on a laptop, which is what the Ray section is for; shrink
+# `settings`, `seeds` and `total_steps` below to try it. Outputs go to `tutorial-output/05/`.
 
 # %%
 import os
