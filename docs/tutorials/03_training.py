@@ -14,7 +14,7 @@
 # A run that completes the curriculum takes on the order of a million learning steps (hours on
 # a laptop). With `WHIPPLE_RL_TUTORIAL_SHORT=1` this tutorial trains a few hundred steps with a
 # shrunk preset and a shortened validation rule, so that every mechanism (validation, logs,
-# checkpoint, resume) runs once. The full form trains 200 000 steps, resumes to 400 000 (hours on
+# checkpoint, resume) runs once. The full form trains 200 000 steps, resumes to 400 000 (about an hour on
 # two cores) and is a start, not the end, of a curriculum. Outputs go to `tutorial-output/03/`.
 #
 # The same from the command line:
