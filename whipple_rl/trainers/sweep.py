@@ -69,14 +69,17 @@ def run_local(specs: list[RunSpec], jobs: int) -> list[dict]:
         return list(pool.map(run_one, specs))
 
 
-def run_ray(specs: list[RunSpec], address: str | None) -> list[dict]:
+def run_ray(specs: list[RunSpec], address: str | None, cpus_per_run: float = 2.0) -> list[dict]:
+    """Run the specs as Ray tasks (``address`` None: start a local Ray); each task runs one
+    ``whipple-rl train`` process on whichever node Ray places it (the run folders must be on a
+    file system all nodes share)."""
     try:
         import ray
     except ImportError as exc:
         raise RuntimeError("--backend ray needs Ray: pip install 'whipple-rl[distributed]'") from exc
-    ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+    ray.init(address=address, ignore_reinit_error=True, log_to_driver=False, include_dashboard=False)
     try:
-        remote = ray.remote(num_cpus=2)(run_one)
+        remote = ray.remote(num_cpus=cpus_per_run)(run_one)
         return ray.get([remote.remote(s) for s in specs])
     finally:
         ray.shutdown()
@@ -148,7 +151,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--address", default=None, help="Ray cluster address (default: start a local Ray)")
     parser.add_argument("--jobs", type=int, default=1,
                         help="local runs at a time (each run uses 2 worker processes)")
+    parser.add_argument("--cpus-per-run", type=float, default=2.0, help="Ray CPUs reserved per run")
     parser.add_argument("--report-only", action="store_true", help="only tabulate existing runs")
+    # test seam: pass --standin-env --workers 1 to every run
+    parser.add_argument("--standin-env", action="store_true", help=argparse.SUPPRESS)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -162,11 +168,17 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"whipple-rl sweep: error: {exc}", file=sys.stderr)
         return 2
-    specs = [RunSpec(s, k, str(Path(args.out) / s / f"seed{k}"), args.total_steps, args.preset)
+    extra = ("--standin-env", "--workers", "1") if args.standin_env else ()
+    specs = [RunSpec(s, k, str(Path(args.out) / s / f"seed{k}"), args.total_steps, args.preset, extra)
              for s in settings for k in seeds]
     failed = []
     if not args.report_only:
-        results = run_ray(specs, args.address) if args.backend == "ray" else run_local(specs, args.jobs)
+        try:
+            results = (run_ray(specs, args.address, args.cpus_per_run) if args.backend == "ray"
+                       else run_local(specs, args.jobs))
+        except RuntimeError as exc:
+            print(f"whipple-rl sweep: error: {exc}", file=sys.stderr)
+            return 2
         failed = [r for r in results if r["returncode"] != 0]
         for r in failed:
             print(f"run {r['settings']} seed {r['seed']} failed (exit {r['returncode']}); see {r['out']}/train.log",
