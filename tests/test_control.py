@@ -128,6 +128,47 @@ def test_controller_raises_for_speed_outside_schedule(models):
         LQRController("prop", models=models, speeds=[3.1])
 
 
+def test_out_of_range_speed_errors_upright_and_clamps_in_a_crash(models):
+    # default "auto": an unscheduled speed of an upright bicycle is the caller's mistake (error);
+    # far from upright (falling: the observed speed swings) the ride must end as a failure,
+    # so the nearest grid speed's gains are used, with a warning
+    c = LQRController("prop", models=models, speeds=[3.0, 3.5, 4.0], speed_estimate="measured")
+    assert c.out_of_range == "auto"
+    f = c.feature_names.index
+    obs = np.zeros((3, len(c.feature_names)))
+    obs[:, f("theta_F_rate")] = 6.0 / 0.35
+    obs[1, f("roll")] = 0.6        # falling
+    obs[2, f("steer")] = -2.5      # steer slewed round in a crash
+    with pytest.raises(ValueError, match="outside the scheduled range"):
+        c(obs[0])
+    with pytest.raises(ValueError, match="outside the scheduled range"):
+        c(obs)  # one upright entry in a batch is enough
+    for crash in obs[1:]:
+        with pytest.warns(RuntimeWarning, match="nearest grid speed"):
+            u, info = c.action(crash, return_info=True)
+        K, _, _ = c.schedule.interpolate(4.0)
+        assert u == pytest.approx(np.clip(-K @ info["state"], -np.radians(70), np.radians(70)))
+    with pytest.warns(RuntimeWarning):
+        assert c(obs[1:]).shape == (2,)
+    # in range: no warning in any state
+    ok = obs[1].copy()
+    ok[f("theta_F_rate")] = 3.5 / 0.35
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        c(ok)
+    # strict: error in every state; clamp: warning in every state
+    strict = LQRController("prop", models=models, speeds=[3.0, 3.5, 4.0], out_of_range="error",
+                           speed_estimate="measured")
+    with pytest.raises(ValueError, match="outside the scheduled range"):
+        strict(obs[1])
+    loose = LQRController("prop", models=models, speeds=[3.0, 3.5, 4.0], out_of_range="clamp",
+                          speed_estimate="measured")
+    with pytest.warns(RuntimeWarning, match="nearest grid speed"):
+        loose(obs[0])
+    with pytest.raises(ValueError, match="linear_region"):
+        LQRController("prop", models=models, linear_region=(0.3,))
+
+
 def test_bad_arguments_have_clear_errors(models):
     with pytest.raises(ValueError, match="weight u"):
         LQRWeights(u=0.0)

@@ -89,3 +89,22 @@ def test_cache_was_made_with_the_current_simulation_defaults(cached):
              if not isinstance(v, dict) and cached.meta.get(k) != str(v)}
     assert not stale, (f"lqr_models.npz was made with other simulation settings {stale}; regenerate it: "
                        f"python -m whipple_rl.control.linearize")
+
+
+def test_a_crash_that_leaves_the_speed_schedule_ends_as_a_failure_not_an_error():
+    # a path that starts with a tight arc at 7 m/s and a soft path weight: the bicycle falls, the
+    # steer slews round and the observed speed leaves the schedule (1..11 m/s; here it even turns
+    # negative). The ride must end as the failure it is, as for an agent (issue 7)
+    import warnings
+
+    evaluation = pytest.importorskip("whipple_rl.evaluation")
+    from whipple_rl.paths import Arc, Line, Path
+
+    c = LQRController("prop", weights={"y": 1 / 0.1 ** 2})
+    path = Path([Arc(10.0, np.pi / 2), Line(40.0)])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = evaluation.ride(c, path, 7.0, duration=6.0)
+    assert r.failed and r.failure_reason in ("roll", "distance"), r.failure_reason
+    # the scenario does reach the out-of-range branch (else it tests nothing)
+    assert any("outside the scheduled range" in str(w.message) for w in caught)

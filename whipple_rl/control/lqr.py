@@ -161,7 +161,8 @@ class GainSchedule:
     Speeds outside [speeds[0], speeds[-1]] by more than ``tolerance`` (m/s) raise ValueError
     (``out_of_range="error"``) or are clamped to the nearest grid speed with a RuntimeWarning
     (``out_of_range="clamp"``). Within ``tolerance`` they are clamped silently: the gain of the
-    nearest grid speed is then the design gain up to that tolerance.
+    nearest grid speed is then the design gain up to that tolerance. :meth:`interpolate` can
+    exempt single entries from the error (``lenient``): they are clamped with the warning.
     """
 
     speeds: np.ndarray
@@ -197,27 +198,38 @@ class GainSchedule:
     def spectral_radii(self) -> np.ndarray:
         return np.abs(self.closed_loop_eigenvalues).max(axis=1)
 
-    def checked_speed(self, speed) -> np.ndarray:
-        """Speeds clamped into the grid; raises or warns as documented for out-of-range speeds."""
+    def checked_speed(self, speed, lenient=None) -> np.ndarray:
+        """Speeds clamped into the grid; raises or warns as documented for out-of-range speeds.
+
+        lenient: optional bool mask (broadcast to ``speed``) of entries that are clamped with a
+        RuntimeWarning instead of raising, also with ``out_of_range="error"``.
+        """
         v = np.asarray(speed, dtype=float)
         if not np.isfinite(v).all():
             raise ValueError(f"speed must be finite, got {speed!r}")
         lo, hi = float(self.speeds[0]), float(self.speeds[-1])
         outside = (v < lo - self.tolerance) | (v > hi + self.tolerance)
         if np.any(outside):
+            strict = outside if lenient is None else outside & ~np.broadcast_to(np.asarray(lenient, bool), v.shape)
+            if self.out_of_range == "error" and np.any(strict):
+                bad = v[strict] if v.ndim else v
+                raise ValueError(
+                    f"speed {np.round(np.atleast_1d(bad)[:3], 3).tolist()} m/s is outside the scheduled range "
+                    f"[{lo}, {hi}] m/s (tolerance {self.tolerance} m/s); schedule more speeds "
+                    f"(LQRController(speeds=...)) or pass out_of_range='clamp' to use the nearest grid "
+                    f"speed's gains")
             bad = v[outside] if v.ndim else v
-            msg = (f"speed {np.atleast_1d(bad)[:3].tolist()} m/s is outside the scheduled range "
-                   f"[{lo}, {hi}] m/s (tolerance {self.tolerance} m/s)")
-            if self.out_of_range == "error":
-                raise ValueError(msg + "; schedule more speeds (LQRController(speeds=...)) or pass "
-                                       "out_of_range='clamp' to use the nearest grid speed's gains")
-            warnings.warn(msg + "; using the gains of the nearest grid speed (extrapolation)",
-                          RuntimeWarning, stacklevel=3)
+            warnings.warn(f"speed {np.round(np.atleast_1d(bad)[:3], 3).tolist()} m/s is outside the scheduled "
+                          f"range [{lo}, {hi}] m/s (tolerance {self.tolerance} m/s); using the gains of the "
+                          f"nearest grid speed (extrapolation)", RuntimeWarning, stacklevel=3)
         return np.clip(v, lo, hi)
 
-    def interpolate(self, speed) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(K, x_ss, u_ss) at ``speed`` (scalar or array): shapes (..., 6), (..., 6), (...)."""
-        v = self.checked_speed(speed)
+    def interpolate(self, speed, lenient=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(K, x_ss, u_ss) at ``speed`` (scalar or array): shapes (..., 6), (..., 6), (...).
+
+        lenient: see :meth:`checked_speed`.
+        """
+        v = self.checked_speed(speed, lenient)
         if self.speeds.size == 1:
             shape = v.shape
             return (np.broadcast_to(self.K[0], shape + (N_STATE,)).copy(),
@@ -419,7 +431,20 @@ class LQRController:
     models: :class:`LinearModels` or a path to a cache (default: the shipped lqr_models.npz,
       finite differences of the Exudyn bicycle with the PD drive).
     preview: :class:`PreviewUse` (or a dict of its fields).
-    out_of_range, speed_tolerance: see :class:`GainSchedule` (applied to the scheduling speed).
+    out_of_range: what a scheduling speed outside [speeds[0], speeds[-1]] +- ``speed_tolerance``
+      (m/s) does (no gain is ever extrapolated silently):
+
+      - ``"auto"`` (default): ValueError while the bicycle is in the controller's linear region
+        (|roll| <= ``linear_region[0]`` and |steer| <= ``linear_region[1]``): a ride at an
+        unscheduled speed fails at its first step, which is upright. Outside that region (the
+        bicycle is falling: height turns into speed and the steer slews, so the observed speed
+        can leave the range in the last steps of a crash) the gains of the nearest grid speed are
+        used with a RuntimeWarning, and the ride ends as the failure it is (|roll| > 45 deg or
+        distance > 3.5 m) instead of with an exception.
+      - ``"error"``: ValueError for every out-of-range speed, in any state.
+      - ``"clamp"``: the nearest grid speed's gains with a RuntimeWarning, in any state.
+    linear_region: (|roll|, |steer|) bounds (rad) of the ``"auto"`` rule; default (0.35, 0.5),
+      about 20 and 29 deg: the default grid 1..11 m/s is only left far outside them.
     speed_estimate: "energy" (default): gains and feed-forward are scheduled on :func:`energy_speed`,
       the upright-equivalent speed; "measured": on rF * theta_F_rate directly (swings with the lean
       and destabilises deep turns above about 5.5 m/s). The preview spacing always uses the
@@ -428,8 +453,9 @@ class LQRController:
     """
 
     def __init__(self, settings="prop", weights=None, speeds=None, models=None, preview=None,
-                 out_of_range: str = "error", speed_tolerance: float = 0.1,
-                 speed_estimate: str = "energy", front_wheel_radius: float = FRONT_WHEEL_RADIUS):
+                 out_of_range: str = "auto", speed_tolerance: float = 0.1,
+                 speed_estimate: str = "energy", front_wheel_radius: float = FRONT_WHEEL_RADIUS,
+                 linear_region=(0.35, 0.5)):
         from whipple_rl.settings import feature_names, get_settings
 
         self._settings = get_settings(settings)
@@ -459,7 +485,15 @@ class LQRController:
         if speed_estimate not in ("energy", "measured"):
             raise ValueError(f"speed_estimate must be 'energy' or 'measured', got {speed_estimate!r}")
         self.speed_estimate = speed_estimate
-        self.schedule = GainSchedule.design(models, self.weights, out_of_range=out_of_range,
+        if out_of_range not in ("auto", "error", "clamp"):
+            raise ValueError(f"out_of_range must be 'auto', 'error' or 'clamp', got {out_of_range!r}")
+        self.out_of_range = out_of_range
+        region = tuple(float(r) for r in np.ravel(linear_region))
+        if len(region) != 2 or not all(np.isfinite(r) and r > 0 for r in region):
+            raise ValueError(f"linear_region must be two angles > 0 rad (|roll|, |steer|), got {linear_region!r}")
+        self.linear_region = region
+        self.schedule = GainSchedule.design(models, self.weights,
+                                            out_of_range="clamp" if out_of_range == "clamp" else "error",
                                             tolerance=speed_tolerance)
 
     # -- helpers
@@ -502,7 +536,10 @@ class LQRController:
         """delta_set (rad) for observations (..., n_obs); with ``return_info`` also a dict of the
         scheduling speed, the lateral state, the curvature estimate and the reference state."""
         speed, x, kappa = self.state_and_curvature(obs)
-        K, x_ss, u_ss = self.schedule.interpolate(speed)
+        lenient = None
+        if self.out_of_range == "auto":  # far from upright: a crash in progress, not a bad speed
+            lenient = (np.abs(x[..., 2]) > self.linear_region[0]) | (np.abs(x[..., 3]) > self.linear_region[1])
+        K, x_ss, u_ss = self.schedule.interpolate(speed, lenient)
         if self.preview.feedforward:
             k = np.clip(kappa, -self.preview.max_curvature, self.preview.max_curvature)
         else:
