@@ -108,3 +108,28 @@ def test_a_crash_that_leaves_the_speed_schedule_ends_as_a_failure_not_an_error()
     assert r.failed and r.failure_reason in ("roll", "distance"), r.failure_reason
     # the scenario does reach the out-of-range branch (else it tests nothing)
     assert any("outside the scheduled range" in str(w.message) for w in caught)
+
+
+@pytest.mark.parametrize("speed", [2.0, 4.5, 7.0])
+def test_rides_random_part4_paths(speed):
+    # issue 7: random paths of the last curriculum part (30 s rides, as the evaluation rides them)
+    sweeps = pytest.importorskip("whipple_rl.evaluation.sweeps")
+    from whipple_rl.evaluation import ride
+
+    path = sweeps.random_eval_path(seed=0, speed_index=int(round((speed - 2.0) / 0.25)))
+    r = ride(LQRController("prop"), path, speed, duration=30.0)
+    assert not r.failed and r.completed, r.failure_reason
+    assert r.mean_distance < 0.1 and r.max_distance < 1.5, (r.mean_distance, r.max_distance)
+
+
+@pytest.mark.slow
+def test_rides_the_benchmark_path_at_every_paper_speed():
+    # issue 7: once around the benchmark path at 2..7 m/s in 0.25 m/s steps without failing (about 70 s on one core)
+    from whipple_rl.evaluation import ride
+    from whipple_rl.paths import benchmark_path
+
+    c, path = LQRController("prop"), benchmark_path()
+    for speed in np.arange(2.0, 7.0 + 1e-9, 0.25):
+        r = ride(c, path, float(speed))
+        assert not r.failed and r.completed, (speed, r.failure_reason)
+        assert r.mean_distance < 0.1 and r.max_distance < 0.5, (speed, r.mean_distance, r.max_distance)
