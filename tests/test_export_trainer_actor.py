@@ -60,3 +60,24 @@ def test_cli_export_bad_source(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
     (tmp_path / "empty").mkdir()
     assert main(["export", str(tmp_path / "empty"), "--out", str(tmp_path / "p.pt")]) == 2
+
+
+def test_export_records_how_the_run_was_made(run_dir, tmp_path):
+    (run_dir / "summary.json").write_text(json.dumps({
+        "command": "whipple-rl train --settings prop --seed 5", "wall_seconds": 123.4, "steps": 5000,
+        "steps_to_curriculum_end": 4000, "curriculum_complete": True}))
+    try:
+        out = tmp_path / "p.pt"
+        assert main(["export", str(run_dir), "--out", str(out), "--meta", "note=shipped agent"]) == 0
+        meta = read_policy_metadata(out)
+        assert meta["command"] == "whipple-rl train --settings prop --seed 5"
+        assert meta["training_wall_seconds"] == pytest.approx(123.4)
+        assert meta["training_steps"] == 4321 and meta["run_total_steps"] == 5000
+        assert meta["steps_to_curriculum_end"] == 4000 and meta["note"] == "shipped agent"
+    finally:
+        (run_dir / "summary.json").unlink()
+
+
+def test_cli_export_bad_meta(run_dir, tmp_path, capsys):
+    assert main(["export", str(run_dir), "--out", str(tmp_path / "p.pt"), "--meta", "no-equals"]) == 2
+    assert "KEY=VALUE" in capsys.readouterr().err

@@ -11,10 +11,43 @@ def add_arguments(parser) -> None:
     parser.add_argument("source", help="a run folder or a checkpoint file written by 'whipple-rl train'")
     parser.add_argument("--out", default=None, help="policy file to write (default: SOURCE/policy.pt for a run folder)")
     parser.add_argument("--settings", default=None, help="settings name (default: the run's own)")
+    parser.add_argument("--meta", action="append", default=[], metavar="KEY=VALUE",
+                        help="extra metadata to record in the file (repeatable), e.g. --meta note=...")
 
 
-def export_run(source, out=None, settings=None):
-    """Export the deployed actor of ``source`` to ``out``; returns (path, metadata)."""
+def parse_meta(items) -> dict:
+    """``["k=v", ...]`` -> ``{"k": "v"}`` (ValueError for an item without '=')."""
+    meta = {}
+    for item in items or []:
+        key, sep, value = str(item).partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--meta expects KEY=VALUE, got {item!r}")
+        meta[key.strip()] = value
+    return meta
+
+
+def _run_summary(source) -> dict:
+    """What the run folder's summary.json says about how the agent was made (empty if none)."""
+    import json
+
+    path = (source if source.is_dir() else source.parent) / "summary.json"
+    try:
+        s = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    keep = {"command": "command", "wall_seconds": "training_wall_seconds", "steps": "run_total_steps",
+            "steps_to_curriculum_end": "steps_to_curriculum_end", "curriculum_complete": "run_curriculum_complete",
+            "preset": "preset", "seed": "seed"}
+    return {new: s[old] for old, new in keep.items() if s.get(old) is not None}
+
+
+def export_run(source, out=None, settings=None, extra_meta=None):
+    """Export the deployed actor of ``source`` to ``out``; returns (path, metadata).
+
+    The metadata holds the deployed record (settings, seed, steps of the deployed actor, validation
+    error), what the run's summary.json says (command, training wall seconds and steps, steps to
+    curriculum end) and ``extra_meta``.
+    """
     from pathlib import Path
 
     from whipple_rl.explain.export import export_policy, read_policy_metadata
@@ -31,6 +64,8 @@ def export_run(source, out=None, settings=None):
     if out is None:
         out = (source if source.is_dir() else source.parent) / "policy.pt"
     meta = {k: v for k, v in info.items() if isinstance(v, (str, int, float, bool, type(None), list, dict))}
+    meta.update(_run_summary(source))
+    meta.update(extra_meta or {})
     meta["source"] = str(source)
     path = export_policy(module, settings_name, out, meta)
     return path, read_policy_metadata(path)
@@ -38,7 +73,7 @@ def export_run(source, out=None, settings=None):
 
 def run(args) -> int:
     try:
-        path, meta = export_run(args.source, args.out, args.settings)
+        path, meta = export_run(args.source, args.out, args.settings, parse_meta(args.meta))
     except (ValueError, FileNotFoundError, ImportError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -44,7 +44,25 @@ def config_from_args(args: argparse.Namespace):
         extra = dict(env_factory=make_standin_env, for_part=StandinRanges.for_part, lerp=StandinRanges.lerp)
     return TrainConfig(settings=args.settings, seed=args.seed, total_steps=args.total_steps, out_dir=args.out,
                        preset=preset, resume=args.resume, save_buffer=args.save_buffer,
-                       checkpoint_every=args.checkpoint_every, progress=not args.no_progress, **extra)
+                       checkpoint_every=args.checkpoint_every, progress=not args.no_progress,
+                       command=_command_line(args), **extra)
+
+
+def _command_line(args: argparse.Namespace) -> str:
+    """The run's command, rebuilt from its arguments (recorded in summary.json and the exported policy)."""
+    import shlex
+
+    parts = ["whipple-rl", "train", "--settings", args.settings, "--seed", str(args.seed),
+             "--total-steps", str(args.total_steps), "--out", str(args.out), "--preset", args.preset]
+    if args.resume:
+        parts.append("--resume")
+    if args.save_buffer:
+        parts.append("--save-buffer")
+    if args.checkpoint_every != 25_000:
+        parts += ["--checkpoint-every", str(args.checkpoint_every)]
+    if args.workers is not None:
+        parts += ["--workers", str(args.workers)]
+    return " ".join(shlex.quote(p) for p in parts)
 
 
 def run(args: argparse.Namespace) -> int:

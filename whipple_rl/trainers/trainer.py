@@ -75,6 +75,7 @@ class TrainConfig:
     for_part: Callable[[int], Any] | None = None
     lerp: Callable[[Any, Any, float], Any] | None = None
     export: bool = True
+    command: str | None = None         # the command line that started the run (summary, exported metadata)
 
 
 @dataclass
@@ -387,6 +388,7 @@ class Trainer:
         dep = self._deployed_for_export() if hasattr(self, "sac") else None
         return {
             "status": status, "settings": self.cfg.settings, "preset": self.preset.name, "seed": self.cfg.seed,
+            "command": self.cfg.command,
             "steps": self.steps, "updates": self.updates, "episodes": self.episodes,
             "curriculum_part": self.curriculum.part, "curriculum_complete": self.curriculum.complete,
             "steps_to_curriculum_end": self.curriculum.state.steps_to_end,
@@ -605,6 +607,10 @@ class Trainer:
         module = deterministic_actor(rec["n_obs"], tuple(rec["hidden"]), rec["net_state"], rec["limit"])
         meta = {k: v for k, v in rec.items() if k not in ("net_state", "format", "version")}
         meta["training_steps"] = self.steps
+        meta["training_wall_seconds"] = round(self.wall_seconds(), 1)
+        meta["steps_to_curriculum_end"] = self.curriculum.state.steps_to_end
+        if self.cfg.command:
+            meta["command"] = self.cfg.command
         try:
             export_policy(module, self.cfg.settings, self.out / "policy.pt", meta)
         except Exception as exc:  # export problems must not lose the run
