@@ -69,3 +69,12 @@ def test_bad_input(straight):
         ride(p, "nowhere", 4.0)
     with pytest.raises(ValueError, match="alt1"):
         ride(p, straight, 4.0, settings="alt1")   # prop layout (16) vs alt1 layout (15)
+
+
+def test_an_open_path_whose_float32_length_rounds_down_still_ends():
+    # float32(45.7079...) < 45.7079...: the end check must not need the exact length
+    path = Path([Arc(10.0, math.pi / 2), Line(30.0)])
+    assert float(np.float32(path.length)) < path.length
+    r = ride("lqr", path, 4.0)
+    assert r.completed and not r.failed
+    assert r.t[-1] < path.length / 4.0 * 1.1

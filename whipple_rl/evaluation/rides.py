@@ -228,7 +228,7 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
         if until_s is not None and progress >= until_s:
             completed = True
             break
-        if not path.closed and s_now >= length - 1e-6:   # the end of an open path ends every ride
+        if not path.closed and s_now >= length - 1e-3:   # the end of an open path ends every ride (path_s is float32)
             completed = at_open_end = True
             break
         if duration is not None:
