@@ -285,3 +285,19 @@ def test_shortcut_step_matches_torchrl_step():
     assert set(a.keys(True, True)) == set(b.keys(True, True))
     for key in a.keys(True, True):
         assert torch.equal(a[key], b[key]), key
+
+
+def test_wheel_angles_are_reported_modulo_two_pi():
+    path = Path([Line(200.0)])
+    wrapped = WhippleBicycleEnv(path=path, speed=6.0, initial_state="reference", seed=0)
+    raw = WhippleBicycleEnv(path=path, speed=6.0, initial_state="reference", seed=0, wrap_wheel_angles=False)
+    action = torch.zeros(1)
+    # 40 steps = 2 s at 6 m/s: the wheels turn about 40 rad
+    ra = raw.rollout(40, policy=lambda td: td.set("action", action.clone()), auto_reset=True)
+    wa = wrapped.rollout(40, policy=lambda td: td.set("action", action.clone()), auto_reset=True)
+    q_raw, q_wrapped = ra["next", "q"].numpy(), wa["next", "q"].numpy()
+    assert q_raw[-1, 5] > 30 and q_raw[-1, 6] > 30                   # unwrapped: grows with the ride
+    assert np.all(q_wrapped[:, 5:7] >= -math.pi) and np.all(q_wrapped[:, 5:7] < math.pi + 1e-6)
+    diff = np.angle(np.exp(1j * (q_raw[:, 5:7].astype(float) - q_wrapped[:, 5:7])))
+    assert np.abs(diff).max() < 1e-3                                  # the same angles
+    np.testing.assert_allclose(np.delete(q_raw, [5, 6], axis=1), np.delete(q_wrapped, [5, 6], axis=1), atol=1e-6)

@@ -104,6 +104,10 @@ class WhippleBicycleEnv(EnvBase):
         keys: the observation keys to emit (default: all of BASE_KEYS); fewer keys make every step
             cheaper (TorchRL's per-step work grows with the number of entries). The front contact
             point's projection is skipped when neither ``path_s_front`` nor ``t0_front`` is emitted.
+        wrap_wheel_angles: report theta_R and theta_F in ``q`` modulo 2 pi, in [-pi, pi) (default),
+            the interval the reset draws them from (paper Table 4). The wheels are rotationally
+            symmetric, so nothing physical depends on it; unwrapped they grow by v / r rad per second
+            (over 300 rad in a 30 s ride), a drifting network input that slows learning.
 
     Observation keys (float32 unless noted, see docs/environment.md): q (10,), rear_contact (2,),
     front_contact (2,), speed, path_s, path_s_front, t0_rear, t0_front, time (1,); int64 (1,):
@@ -118,7 +122,8 @@ class WhippleBicycleEnv(EnvBase):
     def __init__(self, params=None, config=None, ranges: Optional[ResetRanges] = None, path=None,
                  speed: Optional[float] = None, initial_state="random", max_episode_steps=None,
                  eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL, n_max: int = N_MAX, n_min: int = N_MIN,
-                 seed: Optional[int] = None, keys: Optional[Sequence[str]] = None, device=None):
+                 seed: Optional[int] = None, keys: Optional[Sequence[str]] = None,
+                 wrap_wheel_angles: bool = True, device=None):
         from ..bicycle import BicycleParameters, BicycleSimulation, SimulationConfig, STEER_SET_LIMIT
 
         super().__init__(device=device, batch_size=torch.Size([]))
@@ -136,6 +141,7 @@ class WhippleBicycleEnv(EnvBase):
         self.eta_roll = float(eta_roll)
         self.n_max = n_max
         self.n_min = n_min
+        self.wrap_wheel_angles = bool(wrap_wheel_angles)
         self.ranges = ranges if ranges is not None else ResetRanges.for_part(1)
         self._path_option = path
         self._speed_option = _check_speed(speed)
@@ -333,6 +339,8 @@ class WhippleBicycleEnv(EnvBase):
                 window_full, solver_failed, clipped) -> TensorDictBase:
         f = np.empty(_N_FLOAT, dtype=np.float32)
         f[0:10] = q
+        if self.wrap_wheel_angles:  # theta_R, theta_F in [-pi, pi)
+            f[5:7] = (np.asarray(q[5:7], dtype=float) + math.pi) % (2.0 * math.pi) - math.pi
         f[10:12] = P
         f[12:14] = Q
         f[14] = speed
