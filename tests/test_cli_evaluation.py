@@ -92,11 +92,10 @@ def test_evaluate_bad_input(args, message, tmp_path, capsys):
     assert message in capsys.readouterr().err
 
 
-def test_evaluate_pretrained_missing_is_clear(tmp_path, capsys):
-    from whipple_rl.explain.policies import PRETRAINED_PATH
+def test_evaluate_pretrained_missing_is_clear(tmp_path, capsys, monkeypatch):
+    import whipple_rl.explain.policies as policies
 
-    if PRETRAINED_PATH.is_file():
-        pytest.skip("an agent is shipped")
+    monkeypatch.setattr(policies, "PRETRAINED_PATH", tmp_path / "no-agent.pt")
     assert main(["evaluate", "--policy", "pretrained", "--speeds", "4", "--out", str(tmp_path)]) == 2
     assert "no trained agent is shipped" in capsys.readouterr().err
 
@@ -140,11 +139,10 @@ def test_explain_lqr_on_the_slalom(tmp_path, capsys):
     _png(out / "shap_beeswarm.png")
 
 
-def test_demo_falls_back_to_lqr(tmp_path, capsys):
-    from whipple_rl.explain.policies import PRETRAINED_PATH
+def test_demo_falls_back_to_lqr(tmp_path, capsys, monkeypatch):
+    import whipple_rl.explain.policies as policies
 
-    if PRETRAINED_PATH.is_file():
-        pytest.skip("an agent is shipped")
+    monkeypatch.setattr(policies, "PRETRAINED_PATH", tmp_path / "no-agent.pt")
     out = tmp_path / "demo"
     assert main(["demo", "--speeds", "6", "--duration", "15", "--out", str(out), "--workers", "1"]) == 0
     text = capsys.readouterr().out

@@ -137,9 +137,10 @@ def test_unknown_name_and_foreign_files(tmp_path):
         load_policy(3.5)
 
 
-def test_pretrained_missing_is_clear():
-    if PRETRAINED_PATH.is_file():
-        pytest.skip("an agent is shipped")
+def test_pretrained_missing_is_clear(tmp_path, monkeypatch):
+    import whipple_rl.explain.policies as policies
+
+    monkeypatch.setattr(policies, "PRETRAINED_PATH", tmp_path / "no-agent.pt")
     with pytest.raises(PretrainedNotAvailableError, match="no trained agent is shipped"):
         load_policy("pretrained")
 
