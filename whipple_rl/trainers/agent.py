@@ -22,6 +22,56 @@ def _mlp(n_in: int, n_out: int, hidden: tuple[int, ...]) -> MLP:
     return MLP(in_features=n_in, out_features=n_out, num_cells=list(hidden), activation_class=nn.ReLU)
 
 
+#: fixed input divisors per observation feature (all others 1): positions in units of 100 m, angles
+#: that span [-pi, pi) in units of pi, the front wheel rate (5.7 .. 20 rad/s at 2 .. 7 m/s) in 10 rad/s
+FEATURE_DIVISORS = {"x_P": 100.0, "y_P": 100.0, "yaw": math.pi, "theta_R": math.pi, "theta_F": math.pi,
+                    "theta_F_rate": 10.0}
+
+
+class ObservationScale(nn.Module):
+    """obs [..., n] -> obs * scale, a fixed per-feature scale (a buffer, saved and exported with the
+    network). It brings features of very different magnitude to O(1): x_P and y_P reach hundreds of
+    metres in a long ride and would otherwise dominate the first layer at initialisation."""
+
+    def __init__(self, scale) -> None:
+        super().__init__()
+        self.register_buffer("scale", torch.as_tensor(scale, dtype=torch.float32).reshape(-1))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return obs * self.scale
+
+
+def observation_scale(settings: str, n_obs: int) -> list[float] | None:
+    """Per-feature scale (1 / FEATURE_DIVISORS) for the observation of ``settings``; None when the
+    settings are unknown or their layout has another length than ``n_obs``."""
+    from whipple_rl.settings import feature_names
+
+    try:
+        names = feature_names(settings)
+    except ValueError:
+        return None
+    if len(names) != int(n_obs):
+        return None
+    return [1.0 / FEATURE_DIVISORS.get(n, 1.0) for n in names]
+
+
+def _actor_net(n_obs: int, hidden: tuple[int, ...], obs_scale=None) -> nn.Module:
+    layers = [] if obs_scale is None else [ObservationScale(obs_scale)]
+    return nn.Sequential(*layers, _mlp(n_obs, 2, hidden), NormalParamExtractor())
+
+
+class ScaledQ(nn.Module):
+    """Q(obs, action) = mlp([obs * scale, action])."""
+
+    def __init__(self, n_obs: int, hidden: tuple[int, ...], obs_scale) -> None:
+        super().__init__()
+        self.scale = ObservationScale(obs_scale)
+        self.mlp = _mlp(n_obs + 1, 1, hidden)
+
+    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.mlp(torch.cat([self.scale(obs), action], dim=-1))
+
+
 @dataclass
 class SACParts:
     """The learner's parts: actor (stochastic, TorchRL), loss (incl. critics, targets, alpha),
@@ -36,9 +86,11 @@ class SACParts:
     actor_net: nn.Module  # obs -> [loc, raw scale] (inside the actor)
 
 
-def build_actor(n_obs: int, hidden: tuple[int, ...], limit: float = STEER_LIMIT) -> tuple[ProbabilisticActor, nn.Module]:
-    """TanhNormal policy over the steering set angle in [-limit, limit] (rad)."""
-    net = nn.Sequential(_mlp(n_obs, 2, hidden), NormalParamExtractor())
+def build_actor(n_obs: int, hidden: tuple[int, ...], limit: float = STEER_LIMIT,
+                obs_scale=None) -> tuple[ProbabilisticActor, nn.Module]:
+    """TanhNormal policy over the steering set angle in [-limit, limit] (rad); with ``obs_scale``
+    the network starts with a fixed ``ObservationScale``."""
+    net = _actor_net(n_obs, hidden, obs_scale)
     module = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])
     spec = Bounded(-limit, limit, shape=(1,), dtype=torch.float32)
     actor = ProbabilisticActor(module, in_keys=["loc", "scale"], spec=spec, distribution_class=TanhNormal,
@@ -47,10 +99,11 @@ def build_actor(n_obs: int, hidden: tuple[int, ...], limit: float = STEER_LIMIT)
     return actor, net
 
 
-def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT) -> SACParts:
-    """All SAC parts for observations of length ``n_obs`` and hyper-parameters ``preset``."""
-    actor, net = build_actor(n_obs, preset.hidden, limit)
-    q_net = _mlp(n_obs + 1, 1, preset.hidden)
+def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=None) -> SACParts:
+    """All SAC parts for observations of length ``n_obs`` and hyper-parameters ``preset``; with
+    ``obs_scale`` (see ``observation_scale``) actor and critics scale their observation input."""
+    actor, net = build_actor(n_obs, preset.hidden, limit, obs_scale)
+    q_net = _mlp(n_obs + 1, 1, preset.hidden) if obs_scale is None else ScaledQ(n_obs, preset.hidden, obs_scale)
     qvalue = ValueOperator(q_net, in_keys=["observation", "action"], out_keys=["state_action_value"])
     with torch.no_grad():  # materialise lazy shapes
         td = torch.zeros(2, n_obs)
@@ -79,9 +132,12 @@ class DeterministicActor(nn.Module):
 
 
 def deterministic_actor(n_obs: int, hidden: tuple[int, ...], net_state: dict | None = None,
-                        limit: float = STEER_LIMIT) -> DeterministicActor:
-    """A fresh deterministic actor network (eval mode), optionally loaded from ``net_state``."""
-    net = nn.Sequential(_mlp(n_obs, 2, hidden), NormalParamExtractor())
+                        limit: float = STEER_LIMIT, obs_scale=None) -> DeterministicActor:
+    """A fresh deterministic actor network (eval mode), optionally loaded from ``net_state`` (a
+    state holding an ``ObservationScale``, key "0.scale", gets one)."""
+    if obs_scale is None and net_state is not None and "0.scale" in net_state:
+        obs_scale = net_state["0.scale"].tolist()
+    net = _actor_net(n_obs, hidden, obs_scale)
     if net_state is not None:
         net.load_state_dict(net_state)
     return DeterministicActor(net, limit).eval().requires_grad_(False)

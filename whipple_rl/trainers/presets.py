@@ -37,6 +37,8 @@ class Preset:
         env and policy copy and hand over whole batches (overlapped, no per-step IPC).
         With workers == 1 the env runs in the main process ("parallel") or one worker process.
     torch_threads: intra-op threads of the learner.
+    scale_observations: actor and critics start with a fixed per-feature input scale
+        (``agent.observation_scale``: positions / 100 m, wheel angles / pi, wheel rate / 10 rad/s).
     """
 
     name: str
@@ -53,6 +55,7 @@ class Preset:
     alpha_init: float = 1.0
     collector: str = "parallel"
     torch_threads: int = 1
+    scale_observations: bool = True
 
     def __post_init__(self) -> None:
         if not self.hidden or any(int(h) <= 0 for h in self.hidden):

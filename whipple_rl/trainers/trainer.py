@@ -29,7 +29,7 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 
 from . import checkpoint as ckpt
-from .agent import STEER_LIMIT, build_actor, build_sac, deterministic_actor
+from .agent import STEER_LIMIT, build_actor, build_sac, deterministic_actor, observation_scale
 from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, ride_error, validation_success
 from .presets import PRESETS, Preset
 
@@ -107,7 +107,7 @@ class _Collection:
     """Experience collection in one of the preset's modes ("parallel", "thread", "multiasync")."""
 
     def __init__(self, cfg: TrainConfig, train_actor, actor_net_train, n_obs: int, seed_base: int,
-                 random_frames: int, out: Path) -> None:
+                 random_frames: int, out: Path, obs_scale=None) -> None:
         p = cfg.preset
         self.mode = p.collector
         self.workers = p.workers
@@ -140,7 +140,7 @@ class _Collection:
                for i in range(p.workers)]
         self.env = fns[0]() if p.workers == 1 else ParallelEnv(p.workers, fns, mp_start_method="spawn")
         if self.overlap:  # the collector thread gets its own copy of the actor
-            policy, self.net = build_actor(n_obs, p.hidden)
+            policy, self.net = build_actor(n_obs, p.hidden, obs_scale=obs_scale)
             self.net.load_state_dict(actor_net_train.state_dict())
         else:
             policy, self.net = train_actor, actor_net_train
@@ -264,13 +264,14 @@ class Trainer:
         torch.set_num_threads(p.torch_threads)
         self.val_env = self._factory()(cfg.settings, seed=cfg.seed * 7919 + 104_729, **cfg.env_kwargs)
         self.n_obs = int(self.val_env.observation_spec["observation"].shape[-1])
-        self.sac = build_sac(self.n_obs, p)
+        self.obs_scale = observation_scale(cfg.settings, self.n_obs) if p.scale_observations else None
+        self.sac = build_sac(self.n_obs, p, obs_scale=self.obs_scale)
         self.curriculum = Curriculum(cfg.n_dec, cfg.for_part, cfg.lerp)
         self.schedule = ValidationSchedule(p.workers, cfg.n_max, cfg.min_gap)
         self.rb = self._make_buffer()
         if self._resume_data is not None:
             self._restore(self._resume_data)
-        self.det = deterministic_actor(self.n_obs, p.hidden)
+        self.det = deterministic_actor(self.n_obs, p.hidden, obs_scale=self.obs_scale)
         self._runs: dict[int, tuple[float, int]] = {}
         self._ep_done_rewards: list[float] = []
         self._ep_done_lens: list[int] = []
@@ -511,7 +512,7 @@ class Trainer:
         random_frames = 0 if self.steps > 0 else p.init_random_frames
         seed_base = (cfg.seed * 100_003 + self.steps) % (2**31 - p.workers)
         self.collection = _Collection(cfg, self.sac.actor, self.sac.actor_net, self.n_obs, seed_base,
-                                      random_frames, self.out)
+                                      random_frames, self.out, self.obs_scale)
         self._loss_acc: list[tuple] = []
         credit = 0.0
         next_ckpt = (self.steps // cfg.checkpoint_every + 1) * cfg.checkpoint_every

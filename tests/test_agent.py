@@ -1,0 +1,59 @@
+"""The learner's networks: fixed observation scale, deterministic actor from a training state."""
+import math
+
+import pytest
+import torch
+
+from whipple_rl.settings import feature_names
+from whipple_rl.trainers.agent import (FEATURE_DIVISORS, ObservationScale, build_sac, deterministic_actor,
+                                       observation_scale)
+from whipple_rl.trainers.presets import PRESETS
+
+
+@pytest.mark.parametrize("settings,n", [("prop", 16), ("alt1", 15)])
+def test_observation_scale_follows_the_feature_names(settings, n):
+    scale = observation_scale(settings, n)
+    names = feature_names(settings)
+    assert len(scale) == n
+    for name, s in zip(names, scale):
+        assert s == pytest.approx(1.0 / FEATURE_DIVISORS.get(name, 1.0))
+    assert scale[names.index("x_P")] == pytest.approx(0.01)
+    assert scale[names.index("roll")] == 1.0 and scale[names.index("t_P3")] == 1.0
+    assert observation_scale(settings, n + 1) is None      # another layout: no scale
+    assert observation_scale("no-such-settings", n) is None
+
+
+def test_scaled_networks_see_scaled_inputs_and_the_deployed_actor_matches():
+    scale = observation_scale("prop", 16)
+    sac = build_sac(16, PRESETS["fast"].with_(hidden=(16, 16)), obs_scale=scale)
+    net = sac.actor_net
+    assert isinstance(net[0], ObservationScale)
+    obs = torch.randn(5, 16) * 3
+    obs[:, 0] += 300.0                                        # 300 m along x
+    with torch.no_grad():
+        loc, _ = net(obs)
+        loc_manual, _ = torch.nn.Sequential(*list(net)[1:])(obs * torch.tensor(scale))
+    torch.testing.assert_close(loc, loc_manual)
+    det = deterministic_actor(16, (16, 16), net.state_dict())
+    assert isinstance(det.net[0], ObservationScale)
+    torch.testing.assert_close(det(obs), math.radians(70) * torch.tanh(loc))
+    # the critics scale too: Q changes little when x_P moves by 1 m
+    q = sac.loss.qvalue_network
+    with torch.no_grad():
+        a = torch.zeros(5, 1)
+        params = sac.loss.qvalue_network_params[0]
+        with params.to_module(q):
+            from tensordict import TensorDict
+            td0 = q(TensorDict({"observation": obs, "action": a}, [5]))["state_action_value"]
+            obs2 = obs.clone(); obs2[:, 0] += 1.0
+            td1 = q(TensorDict({"observation": obs2, "action": a}, [5]))["state_action_value"]
+    assert (td1 - td0).abs().max() < 0.1
+
+
+def test_unscaled_state_loads_as_before():
+    det = deterministic_actor(16, (8,))
+    state = det.net.state_dict()
+    assert "0.scale" not in state
+    again = deterministic_actor(16, (8,), state)
+    obs = torch.randn(3, 16)
+    torch.testing.assert_close(again(obs), det(obs))
