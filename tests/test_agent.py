@@ -57,3 +57,14 @@ def test_unscaled_state_loads_as_before():
     again = deterministic_actor(16, (8,), state)
     obs = torch.randn(3, 16)
     torch.testing.assert_close(again(obs), det(obs))
+
+
+def test_fallback_agent_prefers_a_later_curriculum_part():
+    from whipple_rl.trainers.trainer import _better_fallback
+
+    assert _better_fallback(1, 0.3, None)
+    best = {"validation_part": 2, "validation_error": 0.10}
+    assert not _better_fallback(1, 0.01, best)     # easier ranges never win
+    assert _better_fallback(3, 0.50, best)         # harder ranges win
+    assert _better_fallback(2, 0.09, best) and not _better_fallback(2, 0.11, best)
+    assert _better_fallback(2, 0.2, {"validation_error": 0.1})   # records without a part count as part 1

@@ -89,6 +89,17 @@ class _NaNLoss(RuntimeError):
     pass
 
 
+def _better_fallback(part: int, mean_error: float, best: dict | None) -> bool:
+    """Is a validation in ``part`` with ``mean_error`` a better fallback agent than ``best``? A later
+    curriculum part (harder ranges) wins; within a part the lower mean error."""
+    if best is None:
+        return True
+    best_part = int(best.get("validation_part", 1))
+    if part != best_part:
+        return part > best_part
+    return mean_error <= float(best["validation_error"])
+
+
 def _worker_env(factory, settings, seed, env_kwargs, shared=None, for_part=None, lerp=None):
     """An env for a collector worker: only the keys learning needs leave it (less copying between
     processes); with ``shared``, a ``CurriculumSync`` transform applies the published ranges."""
@@ -440,8 +451,9 @@ class Trainer:
                                  "mean_error": round(mean_e, 5), "success": success, "event": event})
         if success and self.curriculum.complete:
             self.deployed = self._record("curriculum_complete", self.steps, mean_e, True)
-        if not self.curriculum.complete and (self.best is None or mean_e <= self.best["validation_error"]):
+        if not self.curriculum.complete and _better_fallback(part, mean_e, self.best):
             self.best = self._record("best_validation_curriculum_incomplete", self.steps, mean_e, False)
+            self.best["validation_part"] = part
         self._log({"validation/mean_error": mean_e, "validation/successes": sum(e <= self.cfg.eta_e for e in errors),
                    "curriculum/part": self.curriculum.part})
         self._last_val = mean_e
