@@ -77,7 +77,7 @@ def test_curriculum_runs_through_trainer(tmp_path, monkeypatch):
 
 def test_real_validation_rides(tmp_path):
     """validate() rides val_rides fresh resets and scores them with ride_error."""
-    cfg = standin_config(tmp_path, total_steps=0, val_rides=4, val_ride_steps=40,
+    cfg = standin_config(tmp_path, total_steps=0, val_rides=4, val_ride_steps=40, val_early_stop=False,
                          env_kwargs={"max_steps": 200, "eta_y": 1e9})
     tr = Trainer(cfg)
     tr._t_start = 0.0
@@ -87,7 +87,9 @@ def test_real_validation_rides(tmp_path):
     resets = tr.val_env.reset_count
     assert resets >= 4
     tr.val_env.eta_y = 0.0  # every ride fails at once
-    assert tr.validate() == [1.0] * 4
+    assert tr.validate() == [1.0] * 4      # all rides, as the paper scores them
+    tr.cfg.val_early_stop = True
+    assert tr.validate() == [1.0]          # the first ride decides: the validation has failed
 
 
 def test_ctrl_c_writes_checkpoint_and_exits_0(tmp_path):

@@ -65,6 +65,7 @@ class TrainConfig:
     n_max: int = 1200
     min_gap: int = 4000
     val_rides: int = 10
+    val_early_stop: bool = True        # stop a validation at its first ride with e_i > eta_e (same decision)
     val_ride_steps: int = 600          # 30 s at 0.05 s per control step
     eta_y: float = ETA_Y
     eta_e: float = ETA_E
@@ -424,7 +425,12 @@ class Trainer:
 
     # -- validation -----------------------------------------------------------------------------
     def validate(self) -> list[float]:
-        """10 rides of 30 s from fresh random resets with the deterministic actor; errors e_i."""
+        """Up to 10 rides of 30 s from fresh random resets with the deterministic actor; errors e_i.
+
+        With ``val_early_stop`` (default) the validation ends at the first ride with e_i > eta_e: the
+        validation has failed then whatever the other rides give, so the decision is the paper's and
+        an agent that is not there yet costs one or a few rides instead of ten (validation took a
+        third of the wall time of a run without it)."""
         cfg = self.cfg
         t0 = time.perf_counter()
         self.det.net.load_state_dict(self.sac.actor_net.state_dict())
@@ -437,6 +443,8 @@ class Trainer:
                 failed = bool(roll["next", "terminated"].any())
                 dist = roll["next", cfg.distance_key].reshape(-1).numpy()
                 errors.append(ride_error(dist, failed, cfg.eta_y))
+                if cfg.val_early_stop and errors[-1] > cfg.eta_e + 1e-12:
+                    break
         self.time_validation_s += time.perf_counter() - t0
         return errors
 
@@ -454,7 +462,8 @@ class Trainer:
         if not self.curriculum.complete and _better_fallback(part, mean_e, self.best):
             self.best = self._record("best_validation_curriculum_incomplete", self.steps, mean_e, False)
             self.best["validation_part"] = part
-        self._log({"validation/mean_error": mean_e, "validation/successes": sum(e <= self.cfg.eta_e for e in errors),
+        self._log({"validation/mean_error": mean_e, "validation/rides": len(errors),
+                   "validation/successes": sum(e <= self.cfg.eta_e for e in errors),
                    "curriculum/part": self.curriculum.part})
         self._last_val = mean_e
 
