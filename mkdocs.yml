@@ -87,6 +87,7 @@ nav:
       - Training: training.md
       - Evaluation: evaluation.md
       - Baseline controller: baseline.md
+      - Results: results.md
   - Tutorials:
       - 1. Ride and look: tutorials/01-ride-and-look.md
       - 2. Custom transforms: tutorials/02-custom-transforms.md
