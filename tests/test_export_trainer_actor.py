@@ -81,3 +81,16 @@ def test_export_records_how_the_run_was_made(run_dir, tmp_path):
 def test_cli_export_bad_meta(run_dir, tmp_path, capsys):
     assert main(["export", str(run_dir), "--out", str(tmp_path / "p.pt"), "--meta", "no-equals"]) == 2
     assert "KEY=VALUE" in capsys.readouterr().err
+
+
+def test_load_policy_takes_a_deployed_or_checkpoint_file(run_dir, tmp_path):
+    policy = load_policy(run_dir / ckpt.DEPLOYED_NAME)
+    obs = np.ones((3, 16), np.float32)
+    with torch.no_grad():
+        live = _live(run_dir)(torch.from_numpy(obs)).numpy()[:, 0]
+    np.testing.assert_allclose(policy(obs), live, atol=1e-6)
+    other = tmp_path / "other.pt"
+    torch.save({"something": 1}, other)
+    from whipple_rl.explain import PolicyFormatError
+    with pytest.raises(PolicyFormatError):
+        load_policy(other)

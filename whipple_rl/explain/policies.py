@@ -75,6 +75,21 @@ def _load_run_folder(path: Path, settings: str | None):
     return live_policy(module, info.get("settings") or settings or "prop", metadata=info, source=str(path))
 
 
+def _load_trainer_file(path: Path, settings: str | None, not_a_policy: Exception):
+    """A trainer's checkpoint.pt / deployed.pt as a live policy (its deployed actor); re-raises
+    ``not_a_policy`` for any other file."""
+    try:
+        from whipple_rl.trainers.checkpoint import CheckpointError, load_deterministic_actor
+    except ImportError:
+        raise not_a_policy from None
+    try:
+        module, info = load_deterministic_actor(path)
+    except (CheckpointError, KeyError, FileNotFoundError):
+        raise not_a_policy from None
+    info = dict(info or {})
+    return live_policy(module, info.get("settings") or settings or "prop", metadata=info, source=str(path))
+
+
 def live_policy(module, settings_name: str, metadata: dict | None = None, source: str = "") -> TorchPolicy:
     """Wrap a live torch actor (float32 obs [..., n_obs] -> [..., 1]) as a policy."""
     from whipple_rl.explain.export import _batch_actor, _settings_feature_names
@@ -100,7 +115,8 @@ def check_layout(policy, settings: str) -> None:
 
 
 def load_policy(x: Any, settings: str | None = None):
-    """Load a policy from a file, a run folder, ``"pretrained"``, ``"lqr"`` or pass a policy through.
+    """Load a policy from a policy file, a trainer checkpoint.pt / deployed.pt, a run folder,
+    ``"pretrained"``, ``"lqr"``, or pass a policy through.
 
     ``settings``: if given, the policy's observation layout must match these settings (a
     ``ValueError`` names both layouts otherwise); baselines are built for these settings.
@@ -127,7 +143,10 @@ def load_policy(x: Any, settings: str | None = None):
             if path.is_dir():
                 policy = _load_run_folder(path, settings)
             elif path.is_file():
-                policy = load_policy_file(path)
+                try:
+                    policy = load_policy_file(path)
+                except PolicyFormatError as exc:
+                    policy = _load_trainer_file(path, settings, exc)
             else:
                 raise ValueError(f"unknown policy {text!r}: no such file or folder; expected {_valid_names_text()}")
     else:
