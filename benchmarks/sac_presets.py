@@ -22,7 +22,7 @@ def update_ms(hidden: tuple[int, ...], batch: int = 256, n_obs: int = 16, reps: 
     from tensordict import TensorDict
 
     from whipple_rl.trainers.presets import PRESETS
-    from whipple_rl.trainers.agent import build_sac
+    from whipple_rl.trainers.agent import build_sac, sac_update
 
     sac = build_sac(n_obs, PRESETS["fast"].with_(hidden=hidden, batch_size=batch))
     g = torch.Generator().manual_seed(0)
@@ -34,14 +34,7 @@ def update_ms(hidden: tuple[int, ...], batch: int = 256, n_obs: int = 16, reps: 
     times = []
     for i in range(reps + 10):
         t0 = time.perf_counter()
-        out = sac.loss(td)
-        total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
-        for o in (sac.optim_actor, sac.optim_critic, sac.optim_alpha):
-            o.zero_grad(set_to_none=True)
-        total.backward()
-        for o in (sac.optim_actor, sac.optim_critic, sac.optim_alpha):
-            o.step()
-        sac.target_updater.step()
+        sac_update(sac, td)
         if i >= 10:
             times.append(time.perf_counter() - t0)
     times.sort()

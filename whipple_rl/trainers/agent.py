@@ -118,6 +118,25 @@ def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=
     return SACParts(actor, loss, updater, optim_actor, optim_critic, optim_alpha, net)
 
 
+def sac_update(sac: SACParts, sample, on_nonfinite=None):
+    """One SAC update on ``sample``: losses, one step of the three optimisers, soft target update.
+
+    ``on_nonfinite(out)`` is called (and should raise) when the total loss is not finite, before any
+    parameter changes. Returns the loss tensordict (loss_actor, loss_qvalue, loss_alpha, alpha, ...)."""
+    out = sac.loss(sample)
+    total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
+    if on_nonfinite is not None and not torch.isfinite(total.detach()):
+        on_nonfinite(out)
+    optims = (sac.optim_actor, sac.optim_critic, sac.optim_alpha)
+    for o in optims:
+        o.zero_grad(set_to_none=True)
+    total.backward()
+    for o in optims:
+        o.step()
+    sac.target_updater.step()
+    return out
+
+
 class DeterministicActor(nn.Module):
     """obs [..., n_obs] (float32) -> steering set angle [..., 1] (rad) = limit * tanh(loc)."""
 

@@ -29,7 +29,7 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 
 from . import checkpoint as ckpt
-from .agent import STEER_LIMIT, build_actor, build_sac, deterministic_actor, observation_scale
+from .agent import STEER_LIMIT, build_actor, build_sac, deterministic_actor, observation_scale, sac_update
 from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, ride_error, validation_success
 from .presets import PRESETS, Preset
 
@@ -469,20 +469,12 @@ class Trainer:
 
     # -- learning -------------------------------------------------------------------------------
     def _update(self) -> None:
-        s = self.sac
-        sample = self.rb.sample()
-        out = s.loss(sample)
-        total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
-        if not torch.isfinite(total):
+        def stop(out):
             raise _NaNLoss(f"non-finite loss at step {self.steps}, update {self.updates}: "
                            f"actor {float(out['loss_actor'])}, qvalue {float(out['loss_qvalue'])}, "
                            f"alpha {float(out['loss_alpha'])}")
-        for o in (s.optim_actor, s.optim_critic, s.optim_alpha):
-            o.zero_grad(set_to_none=True)
-        total.backward()
-        for o in (s.optim_actor, s.optim_critic, s.optim_alpha):
-            o.step()
-        s.target_updater.step()
+
+        out = sac_update(self.sac, self.rb.sample(), on_nonfinite=stop)
         self.updates += 1
         self._session_updates += 1
         self._loss_acc.append(tuple(float(out[k].detach()) for k in ("loss_actor", "loss_qvalue", "loss_alpha",
