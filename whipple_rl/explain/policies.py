@@ -60,7 +60,7 @@ def _load_run_folder(path: Path, settings: str | None):
         return load_policy_file(exported)
     # no exported policy: fall back to the trainer's checkpoint reader (needs the trainer code)
     try:
-        from whipple_rl.trainers.checkpoint import load_deterministic_actor
+        import whipple_rl.trainers.checkpoint  # noqa: F401  (reading checkpoints needs the trainer code)
     except ImportError as exc:
         raise FileNotFoundError(
             f"run folder {str(path)!r} has no {RUN_POLICY_NAME}; export one with "
@@ -68,9 +68,16 @@ def _load_run_folder(path: Path, settings: str | None):
             f"whipple_rl.trainers.checkpoint, which cannot be imported: {exc})"
         ) from exc
     try:
-        module, info = load_deterministic_actor(path)
+        return _trainer_policy(path, settings)
     except FileNotFoundError as exc:
         raise FileNotFoundError(f"run folder {str(path)!r} has neither {RUN_POLICY_NAME} nor a checkpoint: {exc}") from exc
+
+
+def _trainer_policy(path: Path, settings: str | None):
+    """The deployed actor of a run folder or trainer file, wrapped as a live policy."""
+    from whipple_rl.trainers.checkpoint import load_deterministic_actor
+
+    module, info = load_deterministic_actor(path)
     info = dict(info or {})
     return live_policy(module, info.get("settings") or settings or "prop", metadata=info, source=str(path))
 
@@ -79,15 +86,13 @@ def _load_trainer_file(path: Path, settings: str | None, not_a_policy: Exception
     """A trainer's checkpoint.pt / deployed.pt as a live policy (its deployed actor); re-raises
     ``not_a_policy`` for any other file."""
     try:
-        from whipple_rl.trainers.checkpoint import CheckpointError, load_deterministic_actor
+        from whipple_rl.trainers.checkpoint import CheckpointError
     except ImportError:
         raise not_a_policy from None
     try:
-        module, info = load_deterministic_actor(path)
+        return _trainer_policy(path, settings)
     except (CheckpointError, KeyError, FileNotFoundError):
         raise not_a_policy from None
-    info = dict(info or {})
-    return live_policy(module, info.get("settings") or settings or "prop", metadata=info, source=str(path))
 
 
 def live_policy(module, settings_name: str, metadata: dict | None = None, source: str = "") -> TorchPolicy:

@@ -443,7 +443,7 @@ class Trainer:
                 failed = bool(roll["next", "terminated"].any())
                 dist = roll["next", cfg.distance_key].reshape(-1).numpy()
                 errors.append(ride_error(dist, failed, cfg.eta_y))
-                if cfg.val_early_stop and errors[-1] > cfg.eta_e + 1e-12:
+                if cfg.val_early_stop and not validation_success(errors[-1:], cfg.eta_e):
                     break
         self.time_validation_s += time.perf_counter() - t0
         return errors
