@@ -36,6 +36,7 @@ INT_KEYS = ("ride_step", "window_step", "full_windows", "clip_count")
 BOOL_KEYS = ("window_end", "window_full", "solver_failed", "action_clipped")
 
 _UNSET = object()
+_TWO_PI = 2.0 * math.pi
 
 
 def _float_layout():
@@ -340,7 +341,8 @@ class WhippleBicycleEnv(EnvBase):
         f = np.empty(_N_FLOAT, dtype=np.float32)
         f[0:10] = q
         if self.wrap_wheel_angles:  # theta_R, theta_F in [-pi, pi)
-            f[5:7] = (np.asarray(q[5:7], dtype=float) + math.pi) % (2.0 * math.pi) - math.pi
+            f[5] = (float(q[5]) + math.pi) % _TWO_PI - math.pi
+            f[6] = (float(q[6]) + math.pi) % _TWO_PI - math.pi
         f[10:12] = P
         f[12:14] = Q
         f[14] = speed
@@ -349,7 +351,7 @@ class WhippleBicycleEnv(EnvBase):
         f[17] = t0_rear
         f[18] = t0_front
         f[19] = time
-        self._last_float = f
+        self.__dict__["_last_float"] = f   # hot path: nn.Module.__setattr__ costs ~5 us per write
         ints = (self._ride_step, self._window_step, self._full_windows,
                 int(self.sim.clip_count) - self._clip_offset)
         bools = (window_end, window_full, solver_failed, clipped, terminated, truncated, terminated or truncated)
@@ -383,8 +385,11 @@ class WhippleBicycleEnv(EnvBase):
         Q = np.asarray(res.front_contact, dtype=float)
         # inf - inf = nan: one finiteness test on a sum covers every entry
         solver_failed = (not res.ok) or not math.isfinite(float(q.sum()) + float(P.sum()) + float(Q.sum()))
-        self._ride_step += 1
-        self._window_step += 1
+        # per-step state is written to __dict__: EnvBase is an nn.Module, whose __setattr__ costs
+        # about 5 us per write (reads are plain attribute lookups)
+        state = self.__dict__
+        state["_ride_step"] = ride_step = self._ride_step + 1
+        state["_window_step"] = window_step = self._window_step + 1
         if solver_failed:
             # keep the last valid state in the output so no NaN reaches a replay buffer
             f = self._last_float
@@ -395,24 +400,26 @@ class WhippleBicycleEnv(EnvBase):
             if self._random_path:
                 self._maybe_extend_path(speed)
             path = self.path
-            self._s = float(path.project(P, s_hint=self._s))
+            state["_s"], t0_rear = path.nearest(P, s_hint=self._s)
+            t0_front = 0.0
             if self._front:
-                self._s_front = float(path.project(Q, s_hint=self._s_front))
+                state["_s_front"], t0_front = path.nearest(Q, s_hint=self._s_front)
             time = float(res.time)
+        if solver_failed:
+            t0_rear, t0_front = self._distances(P, Q)
         # failure thresholds (paper section 4.1): |roll| > eta_roll or d(P, P_P0) > eta_y
-        t0_rear, t0_front = self._distances(P, Q)
         failed = solver_failed or abs(q[3]) > self.eta_roll or t0_rear > self.eta_y
-        window_full = self._window_step >= self.n_max
-        window_end = window_full or (failed and self._window_step >= self.n_min)
-        if window_full and not failed and self._ride_step >= self._window_step:
-            self._full_windows += 1  # this ride covered the whole window
+        window_full = window_step >= self.n_max
+        window_end = window_full or (failed and window_step >= self.n_min)
+        if window_full and not failed and ride_step >= window_step:
+            state["_full_windows"] = self._full_windows + 1  # this ride covered the whole window
         if self._max_episode_steps is None:
             truncated = (not failed) and self._full_windows >= 2
         else:
-            truncated = (not failed) and self._ride_step >= self._max_episode_steps
+            truncated = (not failed) and ride_step >= self._max_episode_steps
         out = self._output(q, P, Q, speed, time, t0_rear, t0_front, reward=math.nan,
                            terminated=failed, truncated=truncated, window_end=window_end,
                            window_full=window_full, solver_failed=solver_failed, clipped=bool(res.clipped))
         if window_end:
-            self._window_step = 0
+            state["_window_step"] = 0
         return out

@@ -3,7 +3,10 @@ from __future__ import annotations
 
 from typing import Optional
 
+from tensordict import TensorDict, is_tensor_collection
+import torch
 from torchrl.envs import Compose, Transform, TransformedEnv
+from torchrl.envs.utils import _StepMDP
 
 from ..settings import Settings, get_settings
 from ..transforms import KeepKeys, ObservationVector, PathFollowingReward, PathPreview, YawUnitVector
@@ -11,37 +14,139 @@ from .env import BASE_KEYS, ETA_ROLL, ETA_Y, WhippleBicycleEnv
 
 
 def _forward_only(t) -> bool:
-    """True when a transform changes nothing on the way in (no inverse keys, no own inverse pass)."""
+    """True when a transform changes nothing on the way in (no inverse keys, no own inverse pass) and
+    has no post-step-MDP hook."""
     if isinstance(t, Compose):
         return all(_forward_only(c) for c in t.transforms)
     return (not t.in_keys_inv and type(t)._inv_call is Transform._inv_call
-            and type(t).inv is Transform.inv)
+            and type(t).inv is Transform.inv
+            and type(t)._post_step_mdp_hooks is Transform._post_step_mdp_hooks)
+
+
+class _FastStepMDP:
+    """TorchRL's ``step_mdp`` as the env's ``_step_mdp`` (keep the root's other entries and the action,
+    drop "next", reward, done keys and "_reset", take the observation and done keys from "next"),
+    for a flat key layout and a root without nested tensordicts; anything else goes to ``fallback``
+    (TorchRL's ``_StepMDP``). Same entries, same tensors (no copies), about 40 us less per step."""
+
+    def __init__(self, env, fallback):
+        self.fallback = fallback
+        keys_next = list(env._observation_keys_step_mdp) + list(env._done_keys_step_mdp)
+        excluded = (["next", "_reset"] + list(env._done_keys_step_mdp)
+                    + [k for k in env._reward_keys_step_mdp if k not in env._state_keys_step_mdp])
+        self.flat = all(isinstance(k, str) for k in keys_next + excluded + list(env._state_keys_step_mdp))
+        self.keys_next = tuple(keys_next)
+        self.keys_next_set = frozenset(keys_next)
+        self.excluded = frozenset(excluded)
+
+    def __call__(self, tensordict):
+        nxt = tensordict.get("next", None) if self.flat else None
+        if nxt is None or type(tensordict) is not TensorDict or type(nxt) is not TensorDict:
+            return self.fallback(tensordict)
+        excluded, from_next = self.excluded, self.keys_next_set
+        get_next = nxt._get_str
+        source = {}
+        for key, value in tensordict.items():   # the root's order, as TorchRL's step_mdp keeps it
+            if key in excluded:
+                continue
+            if key in from_next:
+                value = get_next(key, value)   # absent from "next": the root's value stays
+            elif type(value) is not torch.Tensor and is_tensor_collection(value):
+                return self.fallback(tensordict)   # nested data: let TorchRL copy it as it does
+            source[key] = value
+        for key in self.keys_next:
+            if key not in source:
+                value = get_next(key, None)
+                if value is not None:
+                    source[key] = value
+        return TensorDict._new_unsafe(source=source, batch_size=tensordict.batch_size, device=tensordict.device)
 
 
 class WhippleTransformedEnv(TransformedEnv):
-    """A TransformedEnv that skips TorchRL's inverse pass when no transform has one.
+    """A TransformedEnv with a short path through TorchRL's per-step machinery.
 
-    TorchRL's ``TransformedEnv._step`` clones the input tensordict for the inverse transforms and
-    completes the done keys again, about 35 us per step; with forward-only transforms (all of
-    ``make_transforms``) and a plain step (no partial-step mask, no preset "next") the result is the
-    same without that work, so this class calls the base env and the transforms directly then and
-    falls back to TorchRL's path otherwise (e.g. after appending an action transform).
+    With forward-only transforms (all of ``make_transforms``) and a plain step (batch size [], no
+    partial-step mask, no preset "next", type checks off) this class
+
+    - skips TorchRL's inverse pass in ``_step`` (``TransformedEnv._step`` clones the input for the
+      inverse transforms and completes the done keys again: about 35 us per step),
+    - skips ``step``'s shape, reward and done-key completion pass when the step output already has
+      every done key and a reward of the spec's shape,
+    - uses ``_FastStepMDP`` for ``step_mdp`` (``step_and_maybe_reset``, ``rollout``),
+    - runs ``step_and_maybe_reset`` as step, step_mdp, maybe_reset without the generic checks
+      (compiled variant, post-step-MDP hooks (none: checked per transform), native auto-reset,
+      device move: none of them apply),
+
+    and falls back to TorchRL's code otherwise (e.g. after appending an action transform). The result
+    is the same tensordicts (tests/test_env_fast_path.py compares rollouts with resets entry by entry).
     """
 
-    _forward_sig = None
-    _forward_ok = False
+    def _plain_parts(self):
+        """(base_env, transform) when every transform is forward-only and the env unbatched, else None.
+
+        Cached on the identities of the base env, the transform and its members (an appended or
+        replaced transform is seen at the next step); about 2 us per call instead of ~10 for the
+        properties it replaces."""
+        mods = self.__dict__["_modules"]
+        transform, base = mods.get("_transform"), mods.get("base_env")
+        transforms = tuple(transform.transforms) if isinstance(transform, Compose) else (transform,)
+        sig = (id(transform), id(base), *map(id, transforms))
+        cache = self.__dict__.get("_plain_cache")
+        if cache is None or cache[0] != sig:
+            ok = (base is not None and transform is not None and all(_forward_only(t) for t in transforms)
+                  and base._post_step_mdp_hooks is None and not self.batch_size)
+            cache = self.__dict__["_plain_cache"] = (sig, (base, transform) if ok else None)
+        return cache[1]
 
     def _step(self, tensordict):
-        transforms = self.transform.transforms if isinstance(self.transform, Compose) else [self.transform]
-        sig = tuple(map(id, transforms))
-        if sig != self._forward_sig:
-            self._forward_ok = all(_forward_only(t) for t in transforms)
-            self._forward_sig = sig
-        if (self._forward_ok and tensordict.get("_step", None) is None
-                and tensordict.get("next", None) is None):
-            next_tensordict = self.base_env._step(tensordict)
-            return self.transform._step(tensordict, next_tensordict)
+        parts = self._plain_parts()
+        if parts is not None and tensordict.get("_step", None) is None and tensordict.get("next", None) is None:
+            base, transform = parts
+            return transform._step(tensordict, base._step(tensordict))
         return super()._step(tensordict)
+
+    def step(self, tensordict):
+        parts = self._plain_parts()
+        if parts is None or tensordict.batch_dims or parts[0].run_type_checks:
+            return super().step(tensordict)
+        keys = tensordict.keys()
+        if "_step" in keys or "next" in keys:
+            return super().step(tensordict)
+        base, transform = parts
+        nxt = transform._step(tensordict, base._step(tensordict))
+        done_keys, reward_shapes = self._cached("_whipple_step_spec", lambda: (
+            tuple(self.done_keys), {k: self.output_spec["full_reward_spec"][k].shape for k in self.reward_keys}))
+        keys = nxt.keys()
+        complete = all(k in keys for k in done_keys) and all(
+            k in keys and nxt.get(k).shape == shape for k, shape in reward_shapes.items())
+        if not complete:
+            nxt = self._step_proc_data(nxt)
+        tensordict._set_str("next", nxt, validated=True, inplace=False, non_blocking=False)
+        return tensordict
+
+    def step_and_maybe_reset(self, tensordict):
+        # TorchRL's EnvBase._step_and_maybe_reset without its generic checks, for the plain case
+        if (self._plain_parts() is None or self.__dict__.get("_compiled_step_and_maybe_reset") is not None
+                or self.__dict__.get("_torchrl_native_autoreset", False)
+                or tensordict.device != self._cached("_whipple_device", lambda: (self.device,))[0]):
+            return super().step_and_maybe_reset(tensordict)
+        tensordict = self.step(tensordict)
+        return tensordict, self.maybe_reset(self._step_mdp(tensordict))
+
+    def _cached(self, name, make):
+        """``make()`` cached in the env's ``_cache`` like TorchRL's own per-spec values (cleared
+        whenever TorchRL clears its cache, not cached while the specs are unlocked)."""
+        cache = self.__dict__.get("_cache")
+        value = None if cache is None else cache.get(name)
+        if value is None:
+            value = make()
+            if self.is_spec_locked and self.__dict__.get("cache_specs", True):
+                self.__dict__.setdefault("_cache", {})[name] = value
+        return value
+
+    @property
+    def _step_mdp(self):
+        return self._cached("_whipple_step_mdp", lambda: _FastStepMDP(self, _StepMDP(self, exclude_action=False)))
 
 
 def make_transforms(settings: "str | Settings" = "prop", eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL) -> Compose:

@@ -456,8 +456,23 @@ class Path:
             px, py = _check_xy("point", point)
         if not (math.isfinite(px) and math.isfinite(py)):
             raise ValueError(f"point must be finite, got {point!r}")
+        return self._nearest_point(px, py, s_hint, window)[0]
+
+    def nearest(self, point, s_hint: Optional[float] = None, window: float = DEFAULT_WINDOW) -> Tuple[float, float]:
+        """(s, distance): :meth:`project` of one point ((2,) in G, m) and its distance (m) to the path
+        point at ``s``, from one search (the env's per-step query)."""
+        if isinstance(point, np.ndarray) and point.shape == (2,):
+            px, py = float(point[0]), float(point[1])
+        else:
+            px, py = _check_xy("point", point)
+        if not (math.isfinite(px) and math.isfinite(py)):
+            raise ValueError(f"point must be finite, got {point!r}")
+        s, d2 = self._nearest_point(px, py, s_hint, window)
+        return s, math.sqrt(d2)
+
+    def _nearest_point(self, px: float, py: float, s_hint, window) -> Tuple[float, float]:
         if s_hint is None:
-            return self._project_global(px, py)[0]
+            return self._project_global(px, py)
         s_hint = _check_float("s_hint", s_hint)
         if window is not DEFAULT_WINDOW:
             window = _check_float("window", window)
@@ -465,8 +480,8 @@ class Path:
                 raise ValueError(f"window must be > 0 m, got {window!r}")
         s, d2 = self._project_local(px, py, s_hint, window)
         if s is None or d2 > window * window:
-            return self._project_global(px, py)[0]
-        return s
+            return self._project_global(px, py)
+        return s, d2
 
     def _project_local(self, px: float, py: float, s_hint: float, window: float):
         h = self._h

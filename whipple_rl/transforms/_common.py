@@ -4,9 +4,20 @@ from __future__ import annotations
 from typing import Any
 
 import torch
+from tensordict import TensorDict
 from torchrl.data import Unbounded
 
 FLOAT = torch.float32
+
+
+def set_entry(td, key: str, value: torch.Tensor):
+    """``td.set(key, value)``; for one env's step output (a plain TensorDict with batch size [])
+    without tensordict's per-call validation (the transforms build values of their spec's shape),
+    which is a measurable part of a step (docs/environment.md, performance)."""
+    if type(td) is TensorDict and not td.batch_dims and type(value) is torch.Tensor:
+        td._set_str(key, value, validated=True, inplace=False, non_blocking=False)
+        return td
+    return td.set(key, value)
 
 
 def unbounded(n: int, dtype: torch.dtype = FLOAT, like=None) -> Unbounded:

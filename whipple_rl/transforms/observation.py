@@ -7,7 +7,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
-from ._common import unbounded
+from ._common import set_entry, unbounded
 
 
 class ObservationVector(Transform):
@@ -22,7 +22,7 @@ class ObservationVector(Transform):
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         values = [next_tensordict.get(k) for k in self.in_keys]
-        next_tensordict.set(self.out_keys[0], torch.cat(values, dim=-1))
+        set_entry(next_tensordict, self.out_keys[0], torch.cat(values, dim=-1))
         return next_tensordict
 
     forward = _call

@@ -10,7 +10,7 @@ from torchrl.envs.transforms import Transform
 
 from ..settings import N_PREVIEW, PREVIEW_TIME
 from ..paths import preview as _preview
-from ._common import FLOAT, find_base_env, unbounded
+from ._common import FLOAT, find_base_env, set_entry, unbounded
 
 
 def preview_spacing(spacing, speed: float, preview_time: float = PREVIEW_TIME) -> float:
@@ -64,7 +64,7 @@ class PathPreview(Transform):
         q = next_tensordict.get("q").numpy()
         t = self.compute(path, next_tensordict.get("path_s").item(), next_tensordict.get("rear_contact").numpy(),
                          q[2], next_tensordict.get("speed").item())
-        next_tensordict.set(self._out_key, torch.from_numpy(t.astype(np.float32)))
+        set_entry(next_tensordict, self._out_key, torch.from_numpy(t.astype(np.float32)))
         return next_tensordict
 
     forward = _call

@@ -7,7 +7,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
-from ._common import FLOAT, unbounded
+from ._common import FLOAT, set_entry, unbounded
 
 ETA_Y = 3.5                 # distance threshold eta_y, m
 ETA_ROLL = math.pi / 4.0    # roll threshold eta_roll (45 deg), rad
@@ -74,8 +74,8 @@ class PathFollowingReward(Transform):
             reward = torch.tensor([r], dtype=FLOAT)
         else:
             reward = self.compute(t0, q[..., self.roll_index:self.roll_index + 1]).to(FLOAT)
-        next_tensordict.set("reward", reward)
-        next_tensordict.set("t0", t0)
+        set_entry(next_tensordict, "reward", reward)
+        set_entry(next_tensordict, "t0", t0)
         return next_tensordict
 
     forward = _call

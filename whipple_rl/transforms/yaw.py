@@ -8,7 +8,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
-from ._common import unbounded
+from ._common import set_entry, unbounded
 
 
 class YawUnitVector(Transform):
@@ -35,7 +35,7 @@ class YawUnitVector(Transform):
             out[i] = math.cos(a[i])
             out[i + 1] = math.sin(a[i])
             out[i + 2:] = a[i + 1:]
-            next_tensordict.set(self._out_key, torch.from_numpy(out))
+            set_entry(next_tensordict, self._out_key, torch.from_numpy(out))
         else:
             next_tensordict.set(self._out_key, self._apply_transform(q))
         return next_tensordict
