@@ -30,7 +30,10 @@ def _run_summary(source) -> dict:
     """What the run folder's summary.json says about how the agent was made (empty if none)."""
     import json
 
-    path = (source if source.is_dir() else source.parent) / "summary.json"
+    folder = source if source.is_dir() else source.parent
+    if folder.name == "validated" and not (folder / "summary.json").exists():
+        folder = folder.parent   # a snapshot in RUN/validated/ (train --keep-validated)
+    path = folder / "summary.json"
     try:
         s = json.loads(path.read_text())
     except (OSError, ValueError):

@@ -37,6 +37,7 @@ EXIT_OK, EXIT_ERROR, EXIT_NAN = 0, 2, 3
 _KEEP_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
               ("next", "terminated"), ("collector", "traj_ids")]
 _RB_KEYS = _KEEP_KEYS[:-1]
+VALIDATED_DIR = "validated"   # snapshots of successful validations after the curriculum end (keep_validated)
 
 
 def default_env_factory(settings: str, seed: int | None = None, **kwargs):
@@ -77,6 +78,8 @@ class TrainConfig:
     lerp: Callable[[Any, Any, float], Any] | None = None
     export: bool = True
     command: str | None = None         # the command line that started the run (summary, exported metadata)
+    keep_validated: bool = False       # also write every successful validation after the curriculum end
+                                       # to OUT/validated/step-NNNNNNNNN.pt (deployed.pt format, ~50 kB each)
 
 
 @dataclass
@@ -459,6 +462,10 @@ class Trainer:
                                  "mean_error": round(mean_e, 5), "success": success, "event": event})
         if success and self.curriculum.complete:
             self.deployed = self._record("curriculum_complete", self.steps, mean_e, True)
+            if self.cfg.keep_validated:
+                folder = self.out / VALIDATED_DIR
+                folder.mkdir(exist_ok=True)
+                ckpt.atomic_torch_save(self.deployed, folder / f"step-{self.steps:09d}.pt")
         if not self.curriculum.complete and _better_fallback(part, mean_e, self.best):
             self.best = self._record("best_validation_curriculum_incomplete", self.steps, mean_e, False)
             self.best["validation_part"] = part
