@@ -372,7 +372,9 @@ class WhippleBicycleEnv(EnvBase):
         return TensorDict._new_unsafe(source=source, batch_size=torch.Size([]))
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get("action")
+        action = tensordict._get_str("action", None) if type(tensordict) is TensorDict else tensordict.get("action", None)
+        if action is None:
+            raise KeyError("the step's input has no 'action' (steering set angle in rad, shape (1,))")
         if action.shape != (1,):
             raise ValueError(f"action must have shape (1,) (steering set angle in rad), got shape "
                              f"{tuple(action.shape)}")
@@ -383,8 +385,8 @@ class WhippleBicycleEnv(EnvBase):
         q = np.asarray(res.q, dtype=float)
         P = np.asarray(res.rear_contact, dtype=float)
         Q = np.asarray(res.front_contact, dtype=float)
-        # inf - inf = nan: one finiteness test on a sum covers every entry
-        solver_failed = (not res.ok) or not math.isfinite(float(q.sum()) + float(P.sum()) + float(Q.sum()))
+        # BicycleSimulation.step reports ok only for a finite state (q, P = q[:2], Q)
+        solver_failed = not res.ok
         # per-step state is written to __dict__: EnvBase is an nn.Module, whose __setattr__ costs
         # about 5 us per write (reads are plain attribute lookups)
         state = self.__dict__

@@ -27,7 +27,8 @@ class _FastStepMDP:
     """TorchRL's ``step_mdp`` as the env's ``_step_mdp`` (keep the root's other entries and the action,
     drop "next", reward, done keys and "_reset", take the observation and done keys from "next"),
     for a flat key layout and a root without nested tensordicts; anything else goes to ``fallback``
-    (TorchRL's ``_StepMDP``). Same entries, same tensors (no copies), about 40 us less per step."""
+    (TorchRL's ``_StepMDP``). Same entries (in another order), same tensors (no copies), about 40 us
+    less per step."""
 
     def __init__(self, env, fallback):
         self.fallback = fallback
@@ -43,22 +44,20 @@ class _FastStepMDP:
         nxt = tensordict.get("next", None) if self.flat else None
         if nxt is None or type(tensordict) is not TensorDict or type(nxt) is not TensorDict:
             return self.fallback(tensordict)
-        excluded, from_next = self.excluded, self.keys_next_set
-        get_next = nxt._get_str
-        source = {}
-        for key, value in tensordict.items():   # the root's order, as TorchRL's step_mdp keeps it
-            if key in excluded:
-                continue
-            if key in from_next:
-                value = get_next(key, value)   # absent from "next": the root's value stays
-            elif type(value) is not torch.Tensor and is_tensor_collection(value):
+        root, nd = tensordict._tensordict, nxt._tensordict
+        from_next = self.keys_next_set
+        # dict and set operations in C: the observation and done entries of "next" ...
+        source = dict(nd)
+        for key in nd.keys() - from_next:          # e.g. the reward
+            del source[key]
+        for key in (root.keys() & from_next) - nd.keys():   # absent from "next": the root's value stays
+            source[key] = root[key]
+        # ... and the root's other entries (the action, policy outputs), not copied
+        for key in root.keys() - from_next - self.excluded:
+            value = root[key]
+            if type(value) is not torch.Tensor and is_tensor_collection(value):
                 return self.fallback(tensordict)   # nested data: let TorchRL copy it as it does
             source[key] = value
-        for key in self.keys_next:
-            if key not in source:
-                value = get_next(key, None)
-                if value is not None:
-                    source[key] = value
         return TensorDict._new_unsafe(source=source, batch_size=tensordict.batch_size, device=tensordict.device)
 
 
@@ -82,43 +81,56 @@ class WhippleTransformedEnv(TransformedEnv):
     """
 
     def _plain_parts(self):
-        """(base_env, transform) when every transform is forward-only and the env unbatched, else None.
+        """(base_env, transform, _call methods or None) when every transform is forward-only and the env unbatched, else None.
 
         Cached on the identities of the base env, the transform and its members (an appended or
         replaced transform is seen at the next step); about 2 us per call instead of ~10 for the
         properties it replaces."""
         mods = self.__dict__["_modules"]
         transform, base = mods.get("_transform"), mods.get("base_env")
-        transforms = tuple(transform.transforms) if isinstance(transform, Compose) else (transform,)
+        if type(transform) is Compose:   # its ModuleList's members, without nn.Module attribute lookups
+            transforms = tuple(transform.__dict__["_modules"]["transforms"].__dict__["_modules"].values())
+        else:
+            transforms = tuple(transform.transforms) if isinstance(transform, Compose) else (transform,)
         sig = (id(transform), id(base), *map(id, transforms))
         cache = self.__dict__.get("_plain_cache")
         if cache is None or cache[0] != sig:
             ok = (base is not None and transform is not None and all(_forward_only(t) for t in transforms)
                   and base._post_step_mdp_hooks is None and not self.batch_size)
-            cache = self.__dict__["_plain_cache"] = (sig, (base, transform) if ok else None)
+            # members that keep Transform._step (it only calls _call) are called as _call directly
+            calls = ([t._call for t in transforms] if all(type(t)._step is Transform._step for t in transforms)
+                     else None)
+            cache = self.__dict__["_plain_cache"] = (sig, (base, transform, calls) if ok else None)
         return cache[1]
 
     def _step(self, tensordict):
         parts = self._plain_parts()
         if parts is not None and tensordict.get("_step", None) is None and tensordict.get("next", None) is None:
-            base, transform = parts
+            base, transform, _ = parts
             return transform._step(tensordict, base._step(tensordict))
         return super()._step(tensordict)
 
     def step(self, tensordict):
-        parts = self._plain_parts()
+        return self._plain_step(tensordict, self._plain_parts())
+
+    def _plain_step(self, tensordict, parts):
         if parts is None or tensordict.batch_dims or parts[0].run_type_checks:
             return super().step(tensordict)
         keys = tensordict.keys()
         if "_step" in keys or "next" in keys:
             return super().step(tensordict)
-        base, transform = parts
-        nxt = transform._step(tensordict, base._step(tensordict))
+        base, transform, calls = parts
+        nxt = base._step(tensordict)
+        if calls is None:
+            nxt = transform._step(tensordict, nxt)
+        else:   # Compose._step -> Transform._step -> _call, without the two layers of calls
+            for call in calls:
+                nxt = call(nxt)
         done_keys, reward_shapes = self._cached("_whipple_step_spec", lambda: (
             tuple(self.done_keys), {k: self.output_spec["full_reward_spec"][k].shape for k in self.reward_keys}))
-        keys = nxt.keys()
-        complete = all(k in keys for k in done_keys) and all(
-            k in keys and nxt.get(k).shape == shape for k, shape in reward_shapes.items())
+        entries = nxt._tensordict if type(nxt) is TensorDict else dict(nxt.items())
+        complete = all(k in entries for k in done_keys) and all(
+            k in entries and entries[k].shape == shape for k, shape in reward_shapes.items())
         if not complete:
             nxt = self._step_proc_data(nxt)
         tensordict._set_str("next", nxt, validated=True, inplace=False, non_blocking=False)
@@ -126,12 +138,18 @@ class WhippleTransformedEnv(TransformedEnv):
 
     def step_and_maybe_reset(self, tensordict):
         # TorchRL's EnvBase._step_and_maybe_reset without its generic checks, for the plain case
-        if (self._plain_parts() is None or self.__dict__.get("_compiled_step_and_maybe_reset") is not None
+        parts = self._plain_parts()
+        if (parts is None or self.__dict__.get("_compiled_step_and_maybe_reset") is not None
                 or self.__dict__.get("_torchrl_native_autoreset", False)
                 or tensordict.device != self._cached("_whipple_device", lambda: (self.device,))[0]):
             return super().step_and_maybe_reset(tensordict)
-        tensordict = self.step(tensordict)
-        return tensordict, self.maybe_reset(self._step_mdp(tensordict))
+        tensordict = self._plain_step(tensordict, parts)
+        root = self._step_mdp(tensordict)
+        done = root._tensordict.get("done") if type(root) is TensorDict else None
+        if (done is not None and done.shape == (1,) and not done.item()
+                and self._cached("_whipple_simple_done", lambda: (self._simple_done,))[0]):
+            return tensordict, root   # not done: maybe_reset would return it unchanged
+        return tensordict, self.maybe_reset(root)
 
     def _cached(self, name, make):
         """``make()`` cached in the env's ``_cache`` like TorchRL's own per-spec values (cleared

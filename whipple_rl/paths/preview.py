@@ -42,10 +42,15 @@ def preview(path, s0: float, rear_contact, yaw: float, spacing: float, n: int = 
     C-frame y-axis (-sin ``yaw``, cos ``yaw``). Positive: the path point lies to the left of the rider.
     """
     s0, px, py, yaw, spacing, n = _args(s0, rear_contact, yaw, spacing, n)
+    return np.array(_lateral_offsets(path, s0, px, py, yaw, spacing, n))
+
+
+def _lateral_offsets(path, s0: float, px: float, py: float, yaw: float, spacing: float, n: int) -> list:
+    """``preview`` on checked python floats (list of n+1 floats)."""
     ey_x, ey_y = -math.sin(yaw), math.cos(yaw)
     point = path._point
     out = []
     for k in range(n + 1):
         x, y = point(s0 + k * spacing)
         out.append((x - px) * ey_x + (y - py) * ey_y)
-    return np.array(out)
+    return out

@@ -5,9 +5,18 @@ from typing import Any
 
 import torch
 from tensordict import TensorDict
+from tensordict.base import NO_DEFAULT
 from torchrl.data import Unbounded
 
 FLOAT = torch.float32
+
+
+def get_entry(td, key: str):
+    """``td.get(key)`` (KeyError when absent), without tensordict's key checks for a plain
+    TensorDict and a string key."""
+    if type(td) is TensorDict and type(key) is str:
+        return td._get_str(key, NO_DEFAULT)
+    return td.get(key)
 
 
 def set_entry(td, key: str, value: torch.Tensor):

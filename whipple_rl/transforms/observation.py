@@ -7,7 +7,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
-from ._common import set_entry, unbounded
+from ._common import get_entry, set_entry, unbounded
 
 
 class ObservationVector(Transform):
@@ -21,7 +21,7 @@ class ObservationVector(Transform):
         super().__init__(in_keys=list(in_keys), out_keys=[out_key])
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
-        values = [next_tensordict.get(k) for k in self.in_keys]
+        values = [get_entry(next_tensordict, k) for k in self.in_keys]
         set_entry(next_tensordict, self.out_keys[0], torch.cat(values, dim=-1))
         return next_tensordict
 

@@ -1,6 +1,7 @@
 """The path preview t_P (paper section 3.2): lateral offsets of points ahead on the path."""
 from __future__ import annotations
 
+import math
 import weakref
 
 import numpy as np
@@ -10,7 +11,8 @@ from torchrl.envs.transforms import Transform
 
 from ..settings import N_PREVIEW, PREVIEW_TIME
 from ..paths import preview as _preview
-from ._common import FLOAT, find_base_env, set_entry, unbounded
+from ..paths.preview import _lateral_offsets
+from ._common import FLOAT, find_base_env, get_entry, set_entry, unbounded
 
 
 def preview_spacing(spacing, speed: float, preview_time: float = PREVIEW_TIME) -> float:
@@ -61,10 +63,15 @@ class PathPreview(Transform):
             env = find_base_env(self)
             self.__dict__["_source_env"] = weakref.ref(env)
         path = env.path
-        q = next_tensordict.get("q").numpy()
-        t = self.compute(path, next_tensordict.get("path_s").item(), next_tensordict.get("rear_contact").numpy(),
-                         q[2], next_tensordict.get("speed").item())
-        set_entry(next_tensordict, self._out_key, torch.from_numpy(t.astype(np.float32)))
+        q = get_entry(next_tensordict, "q")
+        p = get_entry(next_tensordict, "rear_contact")
+        s0, px, py, yaw = get_entry(next_tensordict, "path_s").item(), p[0].item(), p[1].item(), q[2].item()
+        ds = preview_spacing(self.spacing, get_entry(next_tensordict, "speed").item(), self.preview_time)
+        if math.isfinite(s0 + px + py + yaw + ds):
+            t = np.array(_lateral_offsets(path, s0, px, py, yaw, ds, self.n), dtype=np.float32)
+        else:  # compute() raises the explanatory ValueError
+            t = self.compute(path, s0, (px, py), yaw, get_entry(next_tensordict, "speed").item()).astype(np.float32)
+        set_entry(next_tensordict, self._out_key, torch.from_numpy(t))
         return next_tensordict
 
     forward = _call

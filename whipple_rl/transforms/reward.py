@@ -7,7 +7,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
-from ._common import FLOAT, set_entry, unbounded
+from ._common import FLOAT, get_entry, set_entry, unbounded
 
 ETA_Y = 3.5                 # distance threshold eta_y, m
 ETA_ROLL = math.pi / 4.0    # roll threshold eta_roll (45 deg), rad
@@ -67,8 +67,8 @@ class PathFollowingReward(Transform):
         return r
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
-        t0 = next_tensordict.get(self.distance_key)
-        q = next_tensordict.get("q")
+        t0 = get_entry(next_tensordict, self.distance_key)
+        q = get_entry(next_tensordict, "q")
         if next_tensordict.batch_dims == 0:  # fast path for one env: python floats, one tensor
             r = self.compute(t0[0].item(), q[self.roll_index].item())
             reward = torch.tensor([r], dtype=FLOAT)

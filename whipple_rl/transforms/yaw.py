@@ -8,7 +8,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
-from ._common import set_entry, unbounded
+from ._common import get_entry, set_entry, unbounded
 
 
 class YawUnitVector(Transform):
@@ -26,7 +26,7 @@ class YawUnitVector(Transform):
         return torch.cat([q[..., :i], torch.cos(yaw), torch.sin(yaw), q[..., i + 1:]], dim=-1)
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
-        q = next_tensordict.get(self._in_key)
+        q = get_entry(next_tensordict, self._in_key)
         if q.ndim == 1 and q.dtype == torch.float32:  # one env, per step: numpy is cheaper here
             a = q.numpy()
             i = self.yaw_index
