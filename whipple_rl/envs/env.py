@@ -37,6 +37,7 @@ BOOL_KEYS = ("window_end", "window_full", "solver_failed", "action_clipped")
 
 _UNSET = object()
 _TWO_PI = 2.0 * math.pi
+_NO_BATCH = torch.Size([])
 
 
 def _float_layout():
@@ -369,7 +370,7 @@ class WhippleBicycleEnv(EnvBase):
             if math.isnan(reward):
                 reward = min(1.0, max(0.0, (self.eta_y - t0_rear) / self.eta_y))
             source["reward"] = torch.tensor([reward], dtype=torch.float32)
-        return TensorDict._new_unsafe(source=source, batch_size=torch.Size([]))
+        return TensorDict._new_unsafe(source=source, batch_size=_NO_BATCH, nested=False)  # values are tensors
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict._get_str("action", None) if type(tensordict) is TensorDict else tensordict.get("action", None)

@@ -58,7 +58,8 @@ class _FastStepMDP:
             if type(value) is not torch.Tensor and is_tensor_collection(value):
                 return self.fallback(tensordict)   # nested data: let TorchRL copy it as it does
             source[key] = value
-        return TensorDict._new_unsafe(source=source, batch_size=tensordict.batch_size, device=tensordict.device)
+        return TensorDict._new_unsafe(source=source, batch_size=tensordict.batch_size, device=tensordict.device,
+                                      nested=False)  # values are tensors (nested data fell back above)
 
 
 class WhippleTransformedEnv(TransformedEnv):

@@ -65,7 +65,8 @@ class PathPreview(Transform):
         path = env.path
         q = get_entry(next_tensordict, "q")
         p = get_entry(next_tensordict, "rear_contact")
-        s0, px, py, yaw = get_entry(next_tensordict, "path_s").item(), p[0].item(), p[1].item(), q[2].item()
+        (px, py), yaw = p.tolist(), q.numpy()[2].item()
+        s0 = get_entry(next_tensordict, "path_s").item()
         ds = preview_spacing(self.spacing, get_entry(next_tensordict, "speed").item(), self.preview_time)
         if math.isfinite(s0 + px + py + yaw + ds):
             t = np.array(_lateral_offsets(path, s0, px, py, yaw, ds, self.n), dtype=np.float32)

@@ -70,7 +70,7 @@ class PathFollowingReward(Transform):
         t0 = get_entry(next_tensordict, self.distance_key)
         q = get_entry(next_tensordict, "q")
         if next_tensordict.batch_dims == 0:  # fast path for one env: python floats, one tensor
-            r = self.compute(t0[0].item(), q[self.roll_index].item())
+            r = self.compute(t0.item(), q[self.roll_index].item())
             reward = torch.tensor([r], dtype=FLOAT)
         else:
             reward = self.compute(t0, q[..., self.roll_index:self.roll_index + 1]).to(FLOAT)
