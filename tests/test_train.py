@@ -57,7 +57,7 @@ def test_curriculum_runs_through_trainer(tmp_path, monkeypatch):
     monkeypatch.setattr(Trainer, "validate", fake_validate)
     ranges_seen = []
     cfg = standin_config(tmp_path, total_steps=4000, env_kwargs={"max_steps": 200, "eta_y": 1e9},
-                         n_max=100, min_gap=200, n_dec=500)
+                         n_max=100, min_gap=200, n_dec=500, keep_validated=True)
     res = train(cfg, callbacks=[lambda tr: ranges_seen.append(tr.collection.env.ranges)])
     s = res.summary
     assert s["curriculum_complete"] and s["curriculum_part"] == 4
@@ -73,6 +73,12 @@ def test_curriculum_runs_through_trainer(tmp_path, monkeypatch):
     _, meta = load_deterministic_actor(tmp_path)
     assert meta["deployed_kind"] == "curriculum_complete" and meta["curriculum_complete"]
     assert meta["steps"] >= s["steps_to_curriculum_end"]
+    # keep_validated: one snapshot per successful validation after the curriculum end, the last one deployed
+    after = [v["step"] for v in s["validations"] if v["success"] and v["step"] >= s["steps_to_curriculum_end"]]
+    files = sorted((tmp_path / "validated").glob("step-*.pt"))
+    assert after and [int(f.stem.split("-")[1]) for f in files] == after
+    _, snap = load_deterministic_actor(files[-1])
+    assert snap["steps"] == meta["steps"] == after[-1]
 
 
 def test_real_validation_rides(tmp_path):

@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("whipple_rl.trainers.sweep", "train a grid of settings x seeds (local or Ray)"),
     "evaluate": ("whipple_rl.evaluation.cli_evaluate", "speed sweeps of policies on benchmark/random paths"),
     "ride": ("whipple_rl.evaluation.cli_ride", "one ride with figures (and optional animation)"),
+    "select": ("whipple_rl.evaluation.cli_select", "rank candidate agents (e.g. train --keep-validated snapshots)"),
     "export": ("whipple_rl.explain.cli_export", "export a trained actor to a self-contained policy file"),
     "explain": ("whipple_rl.explain.cli_explain", "SHAP explanation of a policy on the benchmark slalom"),
 }
