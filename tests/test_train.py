@@ -145,3 +145,37 @@ def test_cli_train_and_resume(tmp_path, capsys):
     assert "600 steps" in capsys.readouterr().out
     assert main(["train", "--standin-env", "--settings", "nope", "--total-steps", "10", "--out",
                  str(tmp_path / "x")]) == 2
+
+
+def test_first_ctrl_c_to_the_process_group_stops_a_multiasync_run(tmp_path):
+    """A real SIGINT to the whole process group (what a terminal's Ctrl-C sends) while two
+    MultiAsyncCollector workers run: the workers ignore it, the main process stops at its next batch,
+    writes the checkpoint and exits 0 (one SIGINT, not two)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "whipple_rl.cli", "train", "--standin-env", "--settings", "prop",
+           "--total-steps", "100000000", "--out", str(out), "--workers", "2", "--no-progress",
+           "--checkpoint-every", "100000000"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and not (out / "logs" / "train").exists():
+            time.sleep(0.5)
+        time.sleep(5.0)   # the workers are up and batches flow
+        assert proc.poll() is None, proc.stdout.read().decode()
+        os.killpg(proc.pid, signal.SIGINT)
+        text = proc.communicate(timeout=90)[0].decode()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 0, text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["steps"] > 0
+    assert load_checkpoint(out)["counters"]["steps"] == summary["steps"]
+    assert "Ctrl-C: stopping" in text

@@ -17,8 +17,10 @@ import math
 import os
 import queue
 import random
+import signal
 import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -91,6 +93,49 @@ class TrainResult:
 
 class _NaNLoss(RuntimeError):
     pass
+
+
+def _in_main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+@contextmanager
+def _ctrl_c_requests_stop(trainer: "Trainer"):
+    """Ctrl-C (SIGINT) while training: the first sets ``trainer.stop_requested`` (the loop stops at
+    its next batch, writes the checkpoint and exits 0), a second raises KeyboardInterrupt at once.
+    Only in the main thread (signal handlers can be set nowhere else)."""
+    if not _in_main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        if trainer.stop_requested:
+            raise KeyboardInterrupt
+        trainer.stop_requested = True
+        print("\nCtrl-C: stopping after the current batch and writing a checkpoint "
+              "(Ctrl-C again to stop at once)", flush=True)
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextmanager
+def _workers_ignore_ctrl_c():
+    """Start worker processes with SIGINT ignored (inherited through fork and exec; Python keeps an
+    ignored SIGINT ignored), so that a Ctrl-C to the process group reaches only the main process,
+    which stops the workers itself. Without it the workers died first and the main process could sit
+    waiting for their data (one SIGINT out of four was swallowed that way)."""
+    if not _in_main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _better_fallback(part: int, mean_error: float, best: dict | None) -> bool:
@@ -258,6 +303,7 @@ class Trainer:
         self.last_losses: dict[str, float] = {}
         self.time_update_s = self.time_validation_s = 0.0
         self._session_steps = self._session_updates = 0
+        self.stop_requested = False            # set by the first Ctrl-C (or by a callback): stop cleanly
 
     # -- set up ---------------------------------------------------------------------------------
     def _factory(self):
@@ -523,6 +569,10 @@ class Trainer:
 
     # -- the loop -------------------------------------------------------------------------------
     def run(self) -> TrainResult:
+        with _ctrl_c_requests_stop(self):
+            return self._run()
+
+    def _run(self) -> TrainResult:
         from tqdm import tqdm
 
         self._t_start = time.perf_counter()
@@ -544,8 +594,11 @@ class Trainer:
         ranges_key = self.curriculum.ranges_key(self.steps)
         try:
             if self.steps < cfg.total_steps:
-                self.collection.start(self._ranges_spec())
+                with _workers_ignore_ctrl_c():
+                    self.collection.start(self._ranges_spec())
             while self.steps < cfg.total_steps:
+                if self.stop_requested:
+                    raise KeyboardInterrupt
                 batch = self.collection.next_batch()
                 n = batch.numel()
                 self.steps += n
