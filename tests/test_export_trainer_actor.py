@@ -68,12 +68,14 @@ def test_export_records_how_the_run_was_made(run_dir, tmp_path):
         "steps_to_curriculum_end": 4000, "curriculum_complete": True}))
     try:
         out = tmp_path / "p.pt"
-        assert main(["export", str(run_dir), "--out", str(out), "--meta", "note=shipped agent"]) == 0
+        assert main(["export", str(run_dir), "--out", str(out), "--meta", "note=shipped agent",
+                     "--meta", "n=42", "--meta", "x=0.5", "--meta", "tag=nan"]) == 0
         meta = read_policy_metadata(out)
         assert meta["command"] == "whipple-rl train --settings prop --seed 5"
         assert meta["training_wall_seconds"] == pytest.approx(123.4)
         assert meta["training_steps"] == 4321 and meta["run_total_steps"] == 5000
         assert meta["steps_to_curriculum_end"] == 4000 and meta["note"] == "shipped agent"
+        assert meta["n"] == 42 and meta["x"] == 0.5 and meta["tag"] == "nan"   # numbers stored as numbers
     finally:
         (run_dir / "summary.json").unlink()
 

@@ -4,6 +4,7 @@
 """
 from __future__ import annotations
 
+import math
 import sys
 
 
@@ -16,14 +17,26 @@ def add_arguments(parser) -> None:
 
 
 def parse_meta(items) -> dict:
-    """``["k=v", ...]`` -> ``{"k": "v"}`` (ValueError for an item without '=')."""
+    """``["k=v", ...]`` -> ``{"k": "v"}`` (ValueError for an item without '='); a value that reads
+    as a number (``4736``, ``0.5``) is stored as one, anything else as the string."""
     meta = {}
     for item in items or []:
         key, sep, value = str(item).partition("=")
         if not sep or not key.strip():
             raise ValueError(f"--meta expects KEY=VALUE, got {item!r}")
-        meta[key.strip()] = value
+        meta[key.strip()] = _number_or_text(value)
     return meta
+
+
+def _number_or_text(value: str):
+    for kind in (int, float):
+        try:
+            number = kind(value)
+        except ValueError:
+            continue
+        if kind is int or math.isfinite(number):
+            return number
+    return value
 
 
 def _run_summary(source) -> dict:
