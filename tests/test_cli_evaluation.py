@@ -54,10 +54,14 @@ def test_evaluate_json_and_figures(tiny_policy, tmp_path, capsys):
         assert T[("random", v)]["T"] == pytest.approx(np.mean(means), abs=1e-5)
         assert T[("random", v)]["n_agents"] == 2
     by_settings = {(t["settings"], t["speed"]): t for t in written["T_by_settings"]}
-    assert by_settings[("prop", 4.0)]["T"] == pytest.approx(T[("random", 4.0)]["T"])   # both are prop agents
+    # the baseline is its own group, not averaged with the prop agent
+    tiny4, lqr4 = ([r["mean_distance"] for r in rows if r["speed"] == 4.0 and r["policy"] == p] for p in ("tiny", "lqr"))
+    assert by_settings[("prop", 4.0)]["T"] == pytest.approx(tiny4[0], abs=1e-5)
+    assert by_settings[("lqr (baseline)", 4.0)]["T"] == pytest.approx(lqr4[0], abs=1e-5)
     for name in ("T_over_speed_random.png", "T_over_speed_random_all_agents.png", "distances_tiny_random.png",
-                 "distances_lqr_random.png", "T_over_speed_random_by_settings.png"):
+                 "distances_lqr_random.png"):
         _png(out / name)
+    assert not (out / "T_over_speed_random_by_settings.png").exists()   # no two agents share settings
 
 
 def test_evaluate_in_a_process_pool_on_the_benchmark(tiny_policy, tmp_path, capsys):

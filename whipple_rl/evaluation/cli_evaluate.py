@@ -54,9 +54,12 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
                  workers=workers, progress=progress, random_duration=random_duration)
     wall = time.perf_counter() - start
     rows = rows_without_results(rows)
+    from whipple_rl.explain.policies import BASELINE_NAMES
+
     by_settings: dict[str, list[str]] = {}
-    for d in described:   # agents trained with the same settings form one T(v) curve
-        by_settings.setdefault(d["settings"], []).append(d["label"])
+    for d in described:   # agents trained with the same settings form one T(v) curve; a baseline its own
+        key = f"{d['spec'].strip().lower()} (baseline)" if d["spec"].strip().lower() in BASELINE_NAMES else d["settings"]
+        by_settings.setdefault(key, []).append(d["label"])
     metrics = {
         "results": rows,
         "T": [a.as_dict() for a in aggregate_T(rows)],
