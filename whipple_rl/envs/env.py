@@ -398,6 +398,7 @@ class WhippleBicycleEnv(EnvBase):
             f = self._last_float
             q, P, Q = f[0:10].astype(float), f[10:12].astype(float), f[12:14].astype(float)
             speed, time = float(f[14]), float(res.time) if math.isfinite(res.time) else float(f[19])
+            t0_rear, t0_front = self._distances(P, Q)
         else:
             speed = float(q[9]) * self.params.r_F
             if self._random_path:
@@ -408,8 +409,6 @@ class WhippleBicycleEnv(EnvBase):
             if self._front:
                 state["_s_front"], t0_front = path.nearest(Q, s_hint=self._s_front)
             time = float(res.time)
-        if solver_failed:
-            t0_rear, t0_front = self._distances(P, Q)
         # failure thresholds (paper section 4.1): |roll| > eta_roll or d(P, P_P0) > eta_y
         failed = solver_failed or abs(q[3]) > self.eta_roll or t0_rear > self.eta_y
         window_full = window_step >= self.n_max

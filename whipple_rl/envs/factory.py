@@ -91,24 +91,38 @@ class WhippleTransformedEnv(TransformedEnv):
         transform, base = mods.get("_transform"), mods.get("base_env")
         if type(transform) is Compose:   # its ModuleList's members, without nn.Module attribute lookups
             transforms = tuple(transform.__dict__["_modules"]["transforms"].__dict__["_modules"].values())
+        elif isinstance(transform, Compose):
+            transforms = tuple(transform.transforms)
         else:
-            transforms = tuple(transform.transforms) if isinstance(transform, Compose) else (transform,)
+            transforms = (transform,)
         sig = (id(transform), id(base), *map(id, transforms))
         cache = self.__dict__.get("_plain_cache")
         if cache is None or cache[0] != sig:
-            ok = (base is not None and transform is not None and all(_forward_only(t) for t in transforms)
-                  and base._post_step_mdp_hooks is None and not self.batch_size)
-            # members that keep Transform._step (it only calls _call) are called as _call directly
-            calls = ([t._call for t in transforms] if all(type(t)._step is Transform._step for t in transforms)
-                     else None)
-            cache = self.__dict__["_plain_cache"] = (sig, (base, transform, calls) if ok else None)
+            parts = None
+            if (base is not None and transform is not None and all(_forward_only(t) for t in transforms)
+                    and base._post_step_mdp_hooks is None and not self.batch_size):
+                # members that keep Transform._step (it only calls _call) are called as _call directly
+                calls = ([t._call for t in transforms] if all(type(t)._step is Transform._step for t in transforms)
+                         else None)
+                parts = (base, transform, calls)
+            cache = self.__dict__["_plain_cache"] = (sig, parts)
         return cache[1]
+
+    @staticmethod
+    def _forward(tensordict, parts):
+        """The base env's step and the forward transforms (``parts`` from ``_plain_parts``)."""
+        base, transform, calls = parts
+        nxt = base._step(tensordict)
+        if calls is None:
+            return transform._step(tensordict, nxt)
+        for call in calls:   # Compose._step -> Transform._step -> _call, without the two layers of calls
+            nxt = call(nxt)
+        return nxt
 
     def _step(self, tensordict):
         parts = self._plain_parts()
         if parts is not None and tensordict.get("_step", None) is None and tensordict.get("next", None) is None:
-            base, transform, _ = parts
-            return transform._step(tensordict, base._step(tensordict))
+            return self._forward(tensordict, parts)
         return super()._step(tensordict)
 
     def step(self, tensordict):
@@ -120,13 +134,7 @@ class WhippleTransformedEnv(TransformedEnv):
         keys = tensordict.keys()
         if "_step" in keys or "next" in keys:
             return super().step(tensordict)
-        base, transform, calls = parts
-        nxt = base._step(tensordict)
-        if calls is None:
-            nxt = transform._step(tensordict, nxt)
-        else:   # Compose._step -> Transform._step -> _call, without the two layers of calls
-            for call in calls:
-                nxt = call(nxt)
+        nxt = self._forward(tensordict, parts)
         done_keys, reward_shapes = self._cached("_whipple_step_spec", lambda: (
             tuple(self.done_keys), {k: self.output_spec["full_reward_spec"][k].shape for k in self.reward_keys}))
         entries = nxt._tensordict if type(nxt) is TensorDict else dict(nxt.items())

@@ -58,7 +58,8 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
 
     by_settings: dict[str, list[str]] = {}
     for d in described:   # agents trained with the same settings form one T(v) curve; a baseline its own
-        key = f"{d['spec'].strip().lower()} (baseline)" if d["spec"].strip().lower() in BASELINE_NAMES else d["settings"]
+        name = d["spec"].strip().lower()
+        key = f"{name} (baseline)" if name in BASELINE_NAMES else d["settings"]
         by_settings.setdefault(key, []).append(d["label"])
     metrics = {
         "results": rows,

@@ -44,6 +44,24 @@ def _check_xy(name: str, value) -> Tuple[float, float]:
     return float(a[0]), float(a[1])
 
 
+def _is_one_point(point) -> bool:
+    """True for the cheap forms of one point: an array of shape (2,) or a pair of numbers."""
+    if isinstance(point, np.ndarray):
+        return point.shape == (2,)
+    return isinstance(point, (tuple, list)) and len(point) == 2 and isinstance(point[0], (float, int))
+
+
+def _finite_xy(point) -> Tuple[float, float]:
+    """(x, y) of one point in m as floats; ValueError when it is not a finite point."""
+    if _is_one_point(point):
+        px, py = float(point[0]), float(point[1])
+    else:
+        px, py = _check_xy("point", point)
+    if not (math.isfinite(px) and math.isfinite(py)):
+        raise ValueError(f"point must be finite, got {point!r}")
+    return px, py
+
+
 def _check_float(name: str, value) -> float:
     try:
         v = float(value)
@@ -444,30 +462,17 @@ class Path:
         ``window`` m from ``point``, the global nearest point is returned instead.
         ``point`` may also be (n, 2) (then ``s_hint`` is None or (n,)): returns (n,) arc lengths.
         """
-        if isinstance(point, np.ndarray) and point.shape == (2,):
-            px, py = float(point[0]), float(point[1])
-        elif isinstance(point, (tuple, list)) and len(point) == 2 and isinstance(point[0], (float, int)):
-            px, py = float(point[0]), float(point[1])
-        else:
+        if not _is_one_point(point):
             p = np.asarray(point, dtype=float) if not isinstance(point, (str, bytes)) else None
             if p is not None and p.ndim == 2 and p.shape[1] == 2:
                 hints = [None] * len(p) if s_hint is None else np.broadcast_to(np.asarray(s_hint, float), (len(p),))
                 return np.array([self.project(q, h, window) for q, h in zip(p, hints)])
-            px, py = _check_xy("point", point)
-        if not (math.isfinite(px) and math.isfinite(py)):
-            raise ValueError(f"point must be finite, got {point!r}")
-        return self._nearest_point(px, py, s_hint, window)[0]
+        return self._nearest_point(*_finite_xy(point), s_hint, window)[0]
 
     def nearest(self, point, s_hint: Optional[float] = None, window: float = DEFAULT_WINDOW) -> Tuple[float, float]:
         """(s, distance): :meth:`project` of one point ((2,) in G, m) and its distance (m) to the path
         point at ``s``, from one search (the env's per-step query)."""
-        if isinstance(point, np.ndarray) and point.shape == (2,):
-            px, py = float(point[0]), float(point[1])
-        else:
-            px, py = _check_xy("point", point)
-        if not (math.isfinite(px) and math.isfinite(py)):
-            raise ValueError(f"point must be finite, got {point!r}")
-        s, d2 = self._nearest_point(px, py, s_hint, window)
+        s, d2 = self._nearest_point(*_finite_xy(point), s_hint, window)
         return s, math.sqrt(d2)
 
     def _nearest_point(self, px: float, py: float, s_hint, window) -> Tuple[float, float]:

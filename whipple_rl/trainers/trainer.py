@@ -100,13 +100,23 @@ def _in_main_thread() -> bool:
 
 
 @contextmanager
-def _ctrl_c_requests_stop(trainer: "Trainer"):
-    """Ctrl-C (SIGINT) while training: the first sets ``trainer.stop_requested`` (the loop stops at
-    its next batch, writes the checkpoint and exits 0), a second raises KeyboardInterrupt at once.
-    Only in the main thread (signal handlers can be set nowhere else)."""
+def _sigint(handler):
+    """SIGINT handled by ``handler`` (a function or ``signal.SIG_IGN``) inside the block, the previous
+    handler restored after it; nothing changes outside the main thread (signal handlers can be set
+    nowhere else)."""
     if not _in_main_thread():
         yield
         return
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _ctrl_c_requests_stop(trainer: "Trainer"):
+    """Ctrl-C (SIGINT) while training: the first sets ``trainer.stop_requested`` (the loop stops at
+    its next batch, writes the checkpoint and exits 0), a second raises KeyboardInterrupt at once."""
 
     def handler(signum, frame):
         if trainer.stop_requested:
@@ -115,27 +125,15 @@ def _ctrl_c_requests_stop(trainer: "Trainer"):
         print("\nCtrl-C: stopping after the current batch and writing a checkpoint "
               "(Ctrl-C again to stop at once)", flush=True)
 
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    return _sigint(handler)
 
 
-@contextmanager
 def _workers_ignore_ctrl_c():
     """Start worker processes with SIGINT ignored (inherited through fork and exec; Python keeps an
     ignored SIGINT ignored), so that a Ctrl-C to the process group reaches only the main process,
     which stops the workers itself. Without it the workers died first and the main process could sit
     waiting for their data (one SIGINT out of four was swallowed that way)."""
-    if not _in_main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    return _sigint(signal.SIG_IGN)
 
 
 def _better_fallback(part: int, mean_error: float, best: dict | None) -> bool:

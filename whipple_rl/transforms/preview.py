@@ -66,12 +66,12 @@ class PathPreview(Transform):
         q = get_entry(next_tensordict, "q")
         p = get_entry(next_tensordict, "rear_contact")
         (px, py), yaw = p.tolist(), q.numpy()[2].item()
-        s0 = get_entry(next_tensordict, "path_s").item()
-        ds = preview_spacing(self.spacing, get_entry(next_tensordict, "speed").item(), self.preview_time)
+        s0, speed = get_entry(next_tensordict, "path_s").item(), get_entry(next_tensordict, "speed").item()
+        ds = preview_spacing(self.spacing, speed, self.preview_time)
         if math.isfinite(s0 + px + py + yaw + ds):
             t = np.array(_lateral_offsets(path, s0, px, py, yaw, ds, self.n), dtype=np.float32)
         else:  # compute() raises the explanatory ValueError
-            t = self.compute(path, s0, (px, py), yaw, get_entry(next_tensordict, "speed").item()).astype(np.float32)
+            t = self.compute(path, s0, (px, py), yaw, speed).astype(np.float32)
         set_entry(next_tensordict, self._out_key, torch.from_numpy(t))
         return next_tensordict
 
