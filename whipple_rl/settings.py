@@ -106,3 +106,32 @@ def feature_names(settings: "str | Settings") -> list[str]:
     """Names of the observation entries in the paper's order: q (or q'), then t_P."""
     s = get_settings(settings)
     return list(Q_PRIME_NAMES if s.yaw_unit_vector else Q_NAMES) + preview_names()
+
+
+#: features that change sign under the mirror image in the global x-z plane (y -> -y): lateral
+#: position, yaw (angle or its sine), roll, steer and their rates, and the signed preview distances.
+#: The bicycle is symmetric about its own x-z plane, so a mirrored ride with the negated steering set
+#: angle is a ride of the same bicycle (whipple_rl.explain.symmetry, trainers.augment).
+MIRROR_ODD_FEATURES = frozenset({"y_P", "yaw", "yaw_y", "roll", "steer", "roll_rate", "steer_rate"}
+                                | set(preview_names()))
+#: features that the mirror image keeps: x position, cos yaw, wheel angles and the front wheel rate
+MIRROR_EVEN_FEATURES = frozenset({"x_P", "yaw_x", "theta_R", "theta_F", "theta_F_rate"})
+
+
+def mirror_signs_for(names) -> list[float]:
+    """Per feature name: -1.0 where the mirror image (y -> -y) negates it, +1.0 where it keeps it.
+
+    ``ValueError`` naming any feature whose mirror image is not known (e.g. a user's own feature).
+    """
+    names = [str(n) for n in names]
+    unknown = [n for n in names if n not in MIRROR_ODD_FEATURES and n not in MIRROR_EVEN_FEATURES]
+    if unknown:
+        raise ValueError(f"cannot mirror features {unknown}: known are {sorted(MIRROR_ODD_FEATURES)} "
+                         f"(sign flips) and {sorted(MIRROR_EVEN_FEATURES)} (unchanged)")
+    return [-1.0 if n in MIRROR_ODD_FEATURES else 1.0 for n in names]
+
+
+def mirror_signs(settings: "str | Settings") -> list[float]:
+    """``mirror_signs_for`` the observation of ``settings``: the mirrored observation is
+    ``obs * mirror_signs(s)``, the mirrored action ``-action``."""
+    return mirror_signs_for(feature_names(settings))

@@ -30,6 +30,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--top", type=int, default=10, help="rows of the printed ranking (default: 10)")
     parser.add_argument("--out", default="whipple-rl-select", help="output folder (default: ./whipple-rl-select)")
     parser.add_argument("--workers", type=int, default=None, help="processes (default: 2)")
+    parser.add_argument("--symmetrize", action="store_true",
+                        help="rank the candidates' mirror-symmetrised policies (what export --symmetrize ships)")
     parser.add_argument("--json", action="store_true", help="print selection.json to stdout")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -42,12 +44,14 @@ def run(args) -> int:
         t0 = time.perf_counter()
         scores, rows = rank_candidates(candidates, speeds=args.speeds, paths=args.paths, seed=args.seed,
                                        n_random=args.n_random, random_duration=args.random_duration,
-                                       workers=args.workers, progress=not args.no_progress)
+                                       workers=args.workers, progress=not args.no_progress,
+                                       symmetrize=args.symmetrize)
     except (ValueError, FileNotFoundError) as exc:
         return fail(f"whipple-rl select: {exc}")
     wall = time.perf_counter() - t0
     out = {"ranking": [s.as_dict() for s in scores], "best": scores[0].policy, "rows": rows,
            "speeds": args.speeds, "paths": args.paths, "seed": args.seed, "n_random": args.n_random,
+           "symmetrize": bool(args.symmetrize),
            "wall_time_s": round(wall, 1), "units": {"distance": "m", "speed": "m/s"}}
     path = write_json(out, Path(args.out) / "selection.json")
     if args.json:

@@ -67,8 +67,12 @@ def score_rows(rows: Sequence[dict]) -> list[CandidateScore]:
 
 def rank_candidates(candidates: Sequence[str], speeds=SELECTION_SPEEDS, paths=("random",), seed: int = SELECTION_SEED,
                     n_random: int = 1, random_duration: float = 30.0, workers: int | None = None,
-                    progress: bool = True) -> tuple[list[CandidateScore], list[dict]]:
-    """Ride every candidate on the same rides; returns (scores best first, sweep rows)."""
+                    progress: bool = True, symmetrize: bool = False) -> tuple[list[CandidateScore], list[dict]]:
+    """Ride every candidate on the same rides; returns (scores best first, sweep rows).
+
+    symmetrize: ride each candidate's mirror-symmetrised policy (``explain.symmetry``), as
+    ``whipple-rl export --symmetrize`` would ship it; the labels stay the candidates' specs.
+    """
     from whipple_rl.evaluation.metrics import parse_speeds
     from whipple_rl.evaluation.sweeps import parse_path_kinds, rows_without_results, sweep
     from whipple_rl.explain.policies import load_policy
@@ -76,9 +80,13 @@ def rank_candidates(candidates: Sequence[str], speeds=SELECTION_SPEEDS, paths=("
     candidates = list(candidates)
     if len(set(candidates)) != len(candidates):
         raise ValueError("candidates must be distinct")
-    for spec in candidates:   # fail on a bad file before any ride
-        load_policy(spec)
-    rows = sweep(candidates, parse_speeds(speeds), parse_path_kinds(paths), labels=candidates, seed=seed,
+    loaded = [load_policy(spec) for spec in candidates]   # fail on a bad file before any ride
+    policies = candidates
+    if symmetrize:
+        from whipple_rl.explain.symmetry import MirrorSymmetricPolicy
+
+        policies = [MirrorSymmetricPolicy(p) for p in loaded]
+    rows = sweep(policies, parse_speeds(speeds), parse_path_kinds(paths), labels=candidates, seed=seed,
                  n_random=n_random, workers=workers, progress=progress, random_duration=random_duration)
     rows = rows_without_results(rows)
     return score_rows(rows), rows

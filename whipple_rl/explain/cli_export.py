@@ -14,6 +14,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--settings", default=None, help="settings name (default: the run's own)")
     parser.add_argument("--meta", action="append", default=[], metavar="KEY=VALUE",
                         help="extra metadata to record in the file (repeatable), e.g. --meta note=...")
+    parser.add_argument("--symmetrize", action="store_true",
+                        help="export the mirror-symmetrised actor (a(obs) - a(mirror(obs))) / 2 "
+                             "(whipple_rl.explain.symmetry)")
 
 
 def parse_meta(items) -> dict:
@@ -57,8 +60,11 @@ def _run_summary(source) -> dict:
     return {new: s[old] for old, new in keep.items() if s.get(old) is not None}
 
 
-def export_run(source, out=None, settings=None, extra_meta=None):
+def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=False):
     """Export the deployed actor of ``source`` to ``out``; returns (path, metadata).
+
+    symmetrize: write the mirror-symmetrised actor instead (``explain.symmetry.SymmetrizedActor``);
+    the metadata then says ``mirror_symmetrized: true``.
 
     The metadata holds the deployed record (settings, seed, steps of the deployed actor, validation
     error), what the run's summary.json says (command, training wall seconds and steps, steps to
@@ -83,13 +89,20 @@ def export_run(source, out=None, settings=None, extra_meta=None):
     meta.update(_run_summary(source))
     meta.update(extra_meta or {})
     meta["source"] = str(source)
+    if symmetrize:
+        from whipple_rl.explain.symmetry import SymmetrizedActor
+        from whipple_rl.settings import mirror_signs
+
+        module = SymmetrizedActor(module, mirror_signs(settings_name))
+        meta["mirror_symmetrized"] = True
     path = export_policy(module, settings_name, out, meta)
     return path, read_policy_metadata(path)
 
 
 def run(args) -> int:
     try:
-        path, meta = export_run(args.source, args.out, args.settings, parse_meta(args.meta))
+        path, meta = export_run(args.source, args.out, args.settings, parse_meta(args.meta),
+                                symmetrize=args.symmetrize)
     except (ValueError, FileNotFoundError, ImportError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -234,17 +234,22 @@ class TorchPolicy:
     def __repr__(self) -> str:
         return f"TorchPolicy(settings={self.settings!r}, n_obs={self.n_obs}, source={self.source!r})"
 
-    # a loaded exported program does not pickle: re-load it from its file in another process
+    # a loaded exported program does not pickle: re-load it from its file in another process; a live
+    # actor (e.g. from a trainer's deployed.pt) travels as its inner module and is wrapped again
     def __getstate__(self):
-        if self.source and Path(self.source).is_file():
-            state = dict(self.__dict__)
+        state = dict(self.__dict__)
+        if self.metadata.get("format") == FORMAT_NAME and self.source and Path(self.source).is_file():
             state["module"] = None
-            return state
-        return self.__dict__
+        elif _BATCH_ACTOR_CLASS is not None and isinstance(self.module, _BATCH_ACTOR_CLASS):
+            state["module"], state["_live_actor"] = None, self.module.actor
+        return state
 
     def __setstate__(self, state):
+        live = state.pop("_live_actor", None)
         self.__dict__.update(state)
-        if self.module is None:
+        if live is not None:
+            self.module = _batch_actor(live).eval()
+        elif self.module is None:
             self.module = _load_program(Path(self.source))
 
 

@@ -20,6 +20,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--keep-validated", action="store_true",
                         help="write every successful validation after the curriculum end to OUT/validated/ "
                              "(candidates for 'whipple-rl select')")
+    parser.add_argument("--mirror-augment", action="store_true",
+                        help="store every transition with its mirror image (y -> -y, steering negated) in "
+                             "the replay buffer")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
     parser.add_argument("--workers", type=int, default=None, help="override the preset's env workers")
     parser.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
@@ -48,7 +51,7 @@ def config_from_args(args: argparse.Namespace):
     return TrainConfig(settings=args.settings, seed=args.seed, total_steps=args.total_steps, out_dir=args.out,
                        preset=preset, resume=args.resume, save_buffer=args.save_buffer,
                        checkpoint_every=args.checkpoint_every, progress=not args.no_progress,
-                       keep_validated=args.keep_validated, command=_command_line(args), **extra)
+                       keep_validated=args.keep_validated, mirror_augment=args.mirror_augment, command=_command_line(args), **extra)
 
 
 def _command_line(args: argparse.Namespace) -> str:
@@ -63,6 +66,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts.append("--save-buffer")
     if args.keep_validated:
         parts.append("--keep-validated")
+    if args.mirror_augment:
+        parts.append("--mirror-augment")
     if args.checkpoint_every != 25_000:
         parts += ["--checkpoint-every", str(args.checkpoint_every)]
     if args.workers is not None:

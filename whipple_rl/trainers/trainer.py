@@ -31,6 +31,7 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 
 from . import checkpoint as ckpt
+from .augment import mirror_transitions
 from .agent import STEER_LIMIT, build_actor, build_sac, deterministic_actor, observation_scale, sac_update
 from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, ride_error, validation_success
 from .presets import PRESETS, Preset
@@ -82,6 +83,7 @@ class TrainConfig:
     command: str | None = None         # the command line that started the run (summary, exported metadata)
     keep_validated: bool = False       # also write every successful validation after the curriculum end
                                        # to OUT/validated/step-NNNNNNNNN.pt (deployed.pt format, ~50 kB each)
+    mirror_augment: bool = False       # store every transition with its mirror image (trainers.augment)
 
 
 @dataclass
@@ -328,6 +330,7 @@ class Trainer:
         self.curriculum = Curriculum(cfg.n_dec, cfg.for_part, cfg.lerp)
         self.schedule = ValidationSchedule(p.workers, cfg.n_max, cfg.min_gap)
         self.rb = self._make_buffer()
+        self._mirror_signs = self._check_mirror_signs() if cfg.mirror_augment else None
         if self._resume_data is not None:
             self._restore(self._resume_data)
         self.det = deterministic_actor(self.n_obs, p.hidden, obs_scale=self.obs_scale)
@@ -335,6 +338,22 @@ class Trainer:
         self._ep_done_rewards: list[float] = []
         self._ep_done_lens: list[int] = []
         self._loggers = self._make_loggers()
+
+    def _check_mirror_signs(self) -> torch.Tensor:
+        from whipple_rl.settings import mirror_signs
+
+        signs = torch.tensor(mirror_signs(self.cfg.settings))
+        if signs.numel() != self.n_obs:
+            raise ValueError(f"mirror_augment: settings {self.cfg.settings!r} name {signs.numel()} observation "
+                             f"entries but the env gives {self.n_obs}")
+        return signs
+
+    def _store(self, batch: TensorDict) -> None:
+        """Add the batch's transitions (and their mirror images with mirror_augment) to the buffer."""
+        data = batch.select(*_RB_KEYS)
+        if self._mirror_signs is not None:
+            data = torch.cat([data.reshape(-1), mirror_transitions(data, self._mirror_signs).reshape(-1)])
+        self.rb.extend(data)
 
     def _make_buffer(self):
         from torchrl.data import LazyMemmapStorage, LazyTensorStorage, ReplayBuffer
@@ -448,7 +467,7 @@ class Trainer:
         dep = self._deployed_for_export() if hasattr(self, "sac") else None
         return {
             "status": status, "settings": self.cfg.settings, "preset": self.preset.name, "seed": self.cfg.seed,
-            "command": self.cfg.command,
+            "command": self.cfg.command, "mirror_augment": bool(self.cfg.mirror_augment),
             "steps": self.steps, "updates": self.updates, "episodes": self.episodes,
             "curriculum_part": self.curriculum.part, "curriculum_complete": self.curriculum.complete,
             "steps_to_curriculum_end": self.curriculum.state.steps_to_end,
@@ -602,7 +621,7 @@ class Trainer:
                 self.steps += n
                 self._session_steps += n
                 bar.update(n)
-                self.rb.extend(batch.select(*_RB_KEYS))
+                self._store(batch)
                 self._track(batch)
                 if self._learning_allowed():
                     credit += n * p.utd

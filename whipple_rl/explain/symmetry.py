@@ -1,0 +1,83 @@
+"""Mirror-symmetrised policies.
+
+The bicycle is symmetric about its x-z plane: the mirror image (y -> -y) of a ride is a ride of the same
+bicycle on the mirrored path with the negated steering set angle (``whipple_rl.settings.mirror_signs``).
+A trained network is only approximately symmetric; its symmetrised version
+
+    a_sym(obs) = (a(obs) - a(mirror(obs))) / 2
+
+is exactly symmetric: it steers straight (0 rad) when riding on a straight path without offset, roll or
+rates, and it treats left and right turns alike. Two forms:
+
+- ``SymmetrizedActor``: a torch module around an actor (float32 ``[B, n_obs]`` -> ``[B, 1]``), for
+  ``export_policy`` (``whipple-rl export --symmetrize``): the file then holds the symmetric policy.
+- ``MirrorSymmetricPolicy``: a wrapper of any policy object (policy contract, docs/dev/contracts.md).
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from whipple_rl.settings import mirror_signs_for
+
+
+def _actor_class():
+    import torch
+
+    class SymmetrizedActor(torch.nn.Module):
+        """``(actor(obs) - actor(obs * signs)) / 2`` for float32 obs ``[B, n_obs]`` (rad)."""
+
+        def __init__(self, actor, signs):
+            super().__init__()
+            self.actor = actor
+            self.register_buffer("signs", torch.as_tensor(np.asarray(signs, dtype=np.float32)))
+
+        def forward(self, obs):
+            both = self.actor(torch.cat([obs, obs * self.signs], dim=0)).reshape(2, obs.shape[0], -1)
+            return 0.5 * (both[0] - both[1])
+
+    return SymmetrizedActor
+
+
+_SYMMETRIZED_ACTOR = None
+
+
+def SymmetrizedActor(actor, signs):  # noqa: N802 - a class made lazily (torch is imported late)
+    """A torch module: the mirror-symmetrised ``actor`` (see the module docstring)."""
+    global _SYMMETRIZED_ACTOR
+    if _SYMMETRIZED_ACTOR is None:
+        _SYMMETRIZED_ACTOR = _actor_class()
+    return _SYMMETRIZED_ACTOR(actor, signs)
+
+
+class MirrorSymmetricPolicy:
+    """Any policy made mirror-symmetric: ``(p(obs) - p(obs * signs)) / 2`` (steering set angle, rad).
+
+    Keeps ``settings``, ``feature_names`` and ``metadata`` of the wrapped policy; pickles when the
+    wrapped policy does (a policy loaded from a file does).
+    """
+
+    def __init__(self, policy: Any):
+        for attr in ("settings", "feature_names"):
+            if not hasattr(policy, attr):
+                raise TypeError(f"policy must have .{attr} (the policy contract), got {type(policy).__name__}")
+        if isinstance(policy, MirrorSymmetricPolicy):
+            policy = policy.policy
+        self.policy = policy
+        self.settings = policy.settings
+        self.feature_names = list(policy.feature_names)
+        self.signs = np.asarray(mirror_signs_for(self.feature_names), dtype=np.float32)
+        self.metadata = dict(getattr(policy, "metadata", {}) or {}, mirror_symmetrized=True)
+        self.source = getattr(policy, "source", "")
+
+    def __call__(self, obs) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.ndim == 0 or obs.shape[-1] != len(self.signs):
+            raise ValueError(f"observation must have shape [..., {len(self.signs)}], got shape {obs.shape}")
+        a = np.asarray(self.policy(obs), dtype=np.float64)
+        b = np.asarray(self.policy(obs * self.signs), dtype=np.float64)
+        return 0.5 * (a - b)
+
+    def __repr__(self) -> str:
+        return f"MirrorSymmetricPolicy({self.policy!r})"
