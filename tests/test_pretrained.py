@@ -38,3 +38,15 @@ def test_demo_rides_the_shipped_agent(tmp_path, capsys):
     record = json.loads((out / "demo.json").read_text())
     assert record["policy"] == "pretrained" and len(record["results"]) == 1
     assert not record["results"][0]["failed"]
+
+
+def test_a_symmetrised_shipped_agent_is_mirror_symmetric():
+    from whipple_rl.settings import mirror_signs
+
+    meta = read_policy_metadata(PRETRAINED_PATH)
+    if not meta.get("mirror_symmetrized"):
+        pytest.skip("the shipped agent is not symmetrised")
+    policy = load_policy("pretrained")
+    obs = np.random.default_rng(1).normal(size=(64, 16)).astype(np.float32)
+    signs = np.asarray(mirror_signs("prop"), dtype=np.float32)
+    np.testing.assert_allclose(policy(obs * signs), -policy(obs), atol=1e-6)
