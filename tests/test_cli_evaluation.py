@@ -47,18 +47,20 @@ def test_evaluate_json_and_figures(tiny_policy, tmp_path, capsys):
         assert r["path"] == "random" and 0 <= r["mean_distance"] <= r["max_distance"]
     for r in rows:   # 2 s = 40 control steps unless the ride failed earlier
         assert (r["steps"] == 40 and not r["failed"]) or (r["steps"] <= 40 and r["failed"] and r["failure_reason"])
-    # same random path for both policies at one speed, T(v) = mean over the two agents
+    # T(v) is over the agents: the baseline given beside them is left out
     T = {(t["path"], t["speed"]): t for t in written["T"]}
+    assert written["T_policies"] == ["tiny"]
     for v in (4.0, 6.0):
-        means = [r["mean_distance"] for r in rows if r["speed"] == v]
+        means = [r["mean_distance"] for r in rows if r["speed"] == v and r["policy"] == "tiny"]
         assert T[("random", v)]["T"] == pytest.approx(np.mean(means), abs=1e-5)
-        assert T[("random", v)]["n_agents"] == 2
+        assert T[("random", v)]["n_agents"] == 1
     by_settings = {(t["settings"], t["speed"]): t for t in written["T_by_settings"]}
     # the baseline is its own group, not averaged with the prop agent
     tiny4, lqr4 = ([r["mean_distance"] for r in rows if r["speed"] == 4.0 and r["policy"] == p] for p in ("tiny", "lqr"))
     assert by_settings[("prop", 4.0)]["T"] == pytest.approx(tiny4[0], abs=1e-5)
     assert by_settings[("lqr (baseline)", 4.0)]["T"] == pytest.approx(lqr4[0], abs=1e-5)
-    for name in ("T_over_speed_random.png", "T_over_speed_random_all_agents.png", "distances_tiny_random.png",
+    assert not (out / "T_over_speed_random_all_agents.png").exists()   # one agent (and a baseline)
+    for name in ("T_over_speed_random.png", "distances_tiny_random.png",
                  "distances_lqr_random.png"):
         _png(out / name)
     assert not (out / "T_over_speed_random_by_settings.png").exists()   # no two agents share settings

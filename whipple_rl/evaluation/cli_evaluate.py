@@ -57,13 +57,19 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
     from whipple_rl.explain.policies import BASELINE_NAMES
 
     by_settings: dict[str, list[str]] = {}
+    agents: list[str] = []
     for d in described:   # agents trained with the same settings form one T(v) curve; a baseline its own
         name = d["spec"].strip().lower()
-        key = f"{name} (baseline)" if name in BASELINE_NAMES else d["settings"]
+        is_baseline = name in BASELINE_NAMES
+        key = f"{name} (baseline)" if is_baseline else d["settings"]
         by_settings.setdefault(key, []).append(d["label"])
+        if not is_baseline:
+            agents.append(d["label"])
+    agents = agents or list(labels)   # T(v) is over the agents; only baselines given: over those
     metrics = {
         "results": rows,
-        "T": [a.as_dict() for a in aggregate_T(rows)],
+        "T": [a.as_dict() for a in aggregate_T(rows, policies=agents)],
+        "T_policies": agents,
         "T_by_settings": [dict(a.as_dict(), settings=name) for name, members in by_settings.items()
                           for a in aggregate_T(rows, policies=members)],
         "summary": policy_summary(rows),
@@ -75,14 +81,14 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if figures:
-        written = write_sweep_figures(rows, out, labels, paths, by_settings)
+        written = write_sweep_figures(rows, out, labels, paths, by_settings, agents)
         written += write_training_figures(policies, labels, out)
         metrics["figures"] = [str(p) for p in written]
     write_json(metrics, out / "metrics.json")
     return metrics
 
 
-def write_sweep_figures(rows, out, labels, paths, by_settings=None):
+def write_sweep_figures(rows, out, labels, paths, by_settings=None, agents=None):
     from whipple_rl.evaluation.figures import plot_distances_over_speed, plot_T_over_speed
 
     written = []
@@ -92,10 +98,11 @@ def write_sweep_figures(rows, out, labels, paths, by_settings=None):
             groups = {f"{name} ({len(m)} agents)": m for name, m in by_settings.items()}
             written.append(plot_T_over_speed(rows, out / f"T_over_speed_{kind}_by_settings.png", path_kind=kind,
                                              groups=groups, title=f"T(v) per settings on {kind} paths"))
-        if len(labels) > 1:  # T(v) over all agents together
+        group = list(agents) if agents else list(labels)   # the agents, without a baseline
+        if len(group) > 1:  # T(v) over all agents together
             written.append(plot_T_over_speed(rows, out / f"T_over_speed_{kind}_all_agents.png", path_kind=kind,
-                                             groups={f"all {len(labels)} agents": list(labels)},
-                                             title=f"T(v) over {len(labels)} agents on {kind} paths"))
+                                             groups={f"all {len(group)} agents": group},
+                                             title=f"T(v) over {len(group)} agents on {kind} paths"))
         for label in labels:
             written.append(plot_distances_over_speed(rows, out / f"distances_{safe_name(label)}_{kind}.png",
                                                      policy=label, path_kind=kind))
