@@ -158,3 +158,11 @@ def test_metadata_with_numpy_values_and_bad_values(tmp_path):
     assert meta["training_steps"] == 12 and meta["error"] == pytest.approx(0.25) and meta["where"] == str(tmp_path)
     with pytest.raises(ValueError, match="JSON"):
         export_policy(TinyActor(), "prop", tmp_path / "q.pt", {"module": TinyActor()})
+
+
+def test_baseline_name():
+    from whipple_rl.explain.policies import baseline_name
+
+    assert baseline_name(" LQR ") == "lqr" and baseline_name("lqr") == "lqr"
+    assert baseline_name("pretrained") is None and baseline_name("runs/prop-0") is None
+    assert baseline_name(load_policy("lqr")) is None      # a policy object is not a spec

@@ -54,16 +54,15 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
                  workers=workers, progress=progress, random_duration=random_duration)
     wall = time.perf_counter() - start
     rows = rows_without_results(rows)
-    from whipple_rl.explain.policies import BASELINE_NAMES
+    from whipple_rl.explain.policies import baseline_name
 
     by_settings: dict[str, list[str]] = {}
     agents: list[str] = []
     for d in described:   # agents trained with the same settings form one T(v) curve; a baseline its own
-        name = d["spec"].strip().lower()
-        is_baseline = name in BASELINE_NAMES
-        key = f"{name} (baseline)" if is_baseline else d["settings"]
+        name = baseline_name(d["spec"])
+        key = f"{name} (baseline)" if name else d["settings"]
         by_settings.setdefault(key, []).append(d["label"])
-        if not is_baseline:
+        if not name:
             agents.append(d["label"])
     agents = agents or list(labels)   # T(v) is over the agents; only baselines given: over those
     metrics = {

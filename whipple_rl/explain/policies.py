@@ -29,6 +29,15 @@ def is_policy(obj: Any) -> bool:
     return callable(obj) and hasattr(obj, "settings") and hasattr(obj, "feature_names")
 
 
+def baseline_name(spec: Any) -> str | None:
+    """The baseline a policy spec names (``"lqr"``, ``" LQR "`` -> ``"lqr"``), or None for anything else."""
+    if isinstance(spec, (str, os.PathLike)):
+        name = os.fspath(spec).strip().lower()
+        if name in BASELINE_NAMES:
+            return name
+    return None
+
+
 def _valid_names_text() -> str:
     return ("a policy file (from 'whipple-rl export'), a run folder (containing policy.pt or "
             "checkpoints), 'pretrained' or a baseline name (" + ", ".join(repr(n) for n in BASELINE_NAMES) + ")")
@@ -141,8 +150,8 @@ def load_policy(x: Any, settings: str | None = None):
                     "whipple_rl/assets/pretrained.pt', or use --policy lqr (the classical baseline)"
                 )
             policy = load_policy_file(PRETRAINED_PATH)
-        elif text.lower() in BASELINE_NAMES:
-            policy = load_baseline(text.lower(), settings)
+        elif baseline_name(text) is not None:
+            policy = load_baseline(baseline_name(text), settings)
         else:
             path = Path(text).expanduser()
             if path.is_dir():
@@ -171,5 +180,5 @@ def split_policy_list(text: str) -> list[str]:
 
 __all__ = [
     "BASELINE_NAMES", "PRETRAINED_PATH", "PolicyFormatError", "PretrainedNotAvailableError",
-    "check_layout", "is_policy", "live_policy", "load_baseline", "load_policy", "split_policy_list",
+    "baseline_name", "check_layout", "is_policy", "live_policy", "load_baseline", "load_policy", "split_policy_list",
 ]
