@@ -22,32 +22,27 @@ import numpy as np
 from whipple_rl.settings import mirror_signs_for
 
 
-def _actor_class():
-    import torch
-
-    class SymmetrizedActor(torch.nn.Module):
-        """``(actor(obs) - actor(obs * signs)) / 2`` for float32 obs ``[B, n_obs]`` (rad)."""
-
-        def __init__(self, actor, signs):
-            super().__init__()
-            self.actor = actor
-            self.register_buffer("signs", torch.as_tensor(np.asarray(signs, dtype=np.float32)))
-
-        def forward(self, obs):
-            both = self.actor(torch.cat([obs, obs * self.signs], dim=0)).reshape(2, obs.shape[0], -1)
-            return 0.5 * (both[0] - both[1])
-
-    return SymmetrizedActor
-
-
 _SYMMETRIZED_ACTOR = None
 
 
 def SymmetrizedActor(actor, signs):  # noqa: N802 - a class made lazily (torch is imported late)
-    """A torch module: the mirror-symmetrised ``actor`` (see the module docstring)."""
+    """A torch module: ``(actor(obs) - actor(obs * signs)) / 2`` for float32 obs ``[B, n_obs]`` ->
+    ``[B, 1]`` (steering set angle, rad); ``signs`` from ``whipple_rl.settings.mirror_signs``."""
     global _SYMMETRIZED_ACTOR
     if _SYMMETRIZED_ACTOR is None:
-        _SYMMETRIZED_ACTOR = _actor_class()
+        import torch
+
+        class _SymmetrizedActor(torch.nn.Module):
+            def __init__(self, actor, signs):
+                super().__init__()
+                self.actor = actor
+                self.register_buffer("signs", torch.as_tensor(np.asarray(signs, dtype=np.float32)))
+
+            def forward(self, obs):   # one pass over the observations and their mirror images
+                both = self.actor(torch.cat([obs, obs * self.signs], dim=0)).reshape(2, obs.shape[0], -1)
+                return 0.5 * (both[0] - both[1])
+
+        _SYMMETRIZED_ACTOR = _SymmetrizedActor
     return _SYMMETRIZED_ACTOR(actor, signs)
 
 
@@ -75,9 +70,8 @@ class MirrorSymmetricPolicy:
         obs = np.asarray(obs, dtype=np.float32)
         if obs.ndim == 0 or obs.shape[-1] != len(self.signs):
             raise ValueError(f"observation must have shape [..., {len(self.signs)}], got shape {obs.shape}")
-        a = np.asarray(self.policy(obs), dtype=np.float64)
-        b = np.asarray(self.policy(obs * self.signs), dtype=np.float64)
-        return 0.5 * (a - b)
+        both = np.asarray(self.policy(np.stack([obs, obs * self.signs])), dtype=np.float64)   # one call
+        return 0.5 * (both[0] - both[1])
 
     def __repr__(self) -> str:
         return f"MirrorSymmetricPolicy({self.policy!r})"
