@@ -274,3 +274,35 @@ def load_policy_file(path: str | os.PathLike) -> TorchPolicy:
         raise PolicyFormatError(f"{str(path)!r}: metadata has {len(names)} feature names but n_obs={meta['n_obs']}")
     return TorchPolicy(module=module, settings=str(meta["settings"]), feature_names=names, metadata=meta,
                        source=str(path.resolve()))
+
+
+def exported_actor_net_state(path: str | os.PathLike) -> tuple[dict, dict[str, Any]]:
+    """The trainer-side actor network inside a policy file: its state dict and the file's metadata.
+
+    Policy files written from a trainer actor (``whipple-rl export``, with or without
+    ``--symmetrize``) hold the whole TanhNormal actor network (``ObservationScale`` and the MLP with
+    its two outputs, loc and raw scale) under some ``...net.`` prefix; this returns that state under
+    the network's own keys ("0.scale", "1.0.weight", ...), e.g. to start a training run from a
+    shipped agent (``whipple-rl train --init-actor``). Raises ``PolicyFormatError`` when the file
+    holds no such network (an exported baseline, a foreign module).
+    """
+    path = Path(path)
+    read_policy_metadata(path)  # format checks first
+    import torch
+
+    try:
+        with open(path, "rb") as fh:
+            program = torch.export.load(io.BytesIO(fh.read()))
+    except Exception as exc:
+        raise PolicyFormatError(f"{str(path)!r}: cannot load the exported actor ({type(exc).__name__}: {exc})") from exc
+    state: dict = {}
+    for key, value in program.state_dict.items():
+        head, sep, tail = key.rpartition("net.")
+        if sep and (head == "" or head.endswith(".")) and tail[:1].isdigit():
+            if tail in state:
+                raise PolicyFormatError(f"{str(path)!r}: more than one actor network inside (key {key!r})")
+            state[tail] = value.detach().clone()
+    if not any(k.endswith(".weight") for k in state):
+        raise PolicyFormatError(f"{str(path)!r}: no trainer actor network inside (parameters: "
+                                f"{', '.join(sorted(program.state_dict)) or 'none'})")
+    return state, read_policy_metadata(path)

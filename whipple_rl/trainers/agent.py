@@ -118,16 +118,20 @@ def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=
     return SACParts(actor, loss, updater, optim_actor, optim_critic, optim_alpha, net)
 
 
-def sac_update(sac: SACParts, sample, on_nonfinite=None):
+def sac_update(sac: SACParts, sample, on_nonfinite=None, update_actor: bool = True):
     """One SAC update on ``sample``: losses, one step of the three optimisers, soft target update.
 
     ``on_nonfinite(out)`` is called (and should raise) when the total loss is not finite, before any
-    parameter changes. Returns the loss tensordict (loss_actor, loss_qvalue, loss_alpha, alpha, ...)."""
+    parameter changes. With ``update_actor=False`` only the critics learn (actor and entropy
+    coefficient are held: a critic warm-up for a trained actor). Returns the loss tensordict
+    (loss_actor, loss_qvalue, loss_alpha, alpha, ...)."""
     out = sac.loss(sample)
     total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
     if on_nonfinite is not None and not torch.isfinite(total.detach()):
         on_nonfinite(out)
-    optims = (sac.optim_actor, sac.optim_critic, sac.optim_alpha)
+    if not update_actor:
+        total = out["loss_qvalue"]
+    optims = (sac.optim_actor, sac.optim_critic, sac.optim_alpha) if update_actor else (sac.optim_critic,)
     for o in optims:
         o.zero_grad(set_to_none=True)
     total.backward()

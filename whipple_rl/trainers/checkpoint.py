@@ -164,3 +164,51 @@ def load_deterministic_actor(run_dir_or_checkpoint: str | os.PathLike) -> tuple[
     meta = {k: v for k, v in rec.items() if k not in ("net_state", "format", "version")}
     meta["source"] = str(path)
     return module, meta
+
+
+def initial_actor_state(source: str | os.PathLike) -> tuple[dict, dict]:
+    """The actor network state to start a training run from (``whipple-rl train --init-actor``).
+
+    ``source``: ``"pretrained"`` (the shipped agent), a run DIR, a ``deployed.pt`` / validated
+    snapshot / ``checkpoint.pt`` file (its deployed actor), or a policy file written by ``whipple-rl
+    export`` from a trainer actor (a ``--symmetrize``d file gives the network inside it, not the
+    symmetrised combination). Returns (state of the TanhNormal actor network: ``ObservationScale``
+    "0.scale" and the MLP "1.*", with both outputs), info (source, steps, settings, n_obs where
+    known). Raises ``CheckpointError`` for anything else.
+    """
+    text = os.fspath(source).strip()
+    if text == "pretrained":
+        from whipple_rl.explain.policies import PRETRAINED_PATH
+
+        path = PRETRAINED_PATH
+        if not path.is_file():
+            raise CheckpointError(f"no shipped agent at {str(path)!r} to start from")
+    else:
+        path = Path(text).expanduser()
+    if path.is_dir():
+        path = path / DEPLOYED_NAME if (path / DEPLOYED_NAME).exists() else path / CHECKPOINT_NAME
+    if not path.is_file():
+        raise CheckpointError(f"--init-actor: no such file or run folder: {text!r}")
+    import zipfile
+
+    data = None
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception:
+        data = None
+    fmt = data.get("format") if isinstance(data, dict) else None
+    if fmt in (DEPLOYED_FORMAT, CHECKPOINT_FORMAT):
+        rec = data if fmt == DEPLOYED_FORMAT else (data.get("deployed") or data["current_actor"])
+        info = {k: rec.get(k) for k in ("settings", "steps", "n_obs", "hidden", "seed")}
+        return dict(rec["net_state"]), {**info, "source": str(path)}
+    if zipfile.is_zipfile(path):
+        from whipple_rl.explain.export import PolicyFormatError, exported_actor_net_state
+
+        try:
+            state, meta = exported_actor_net_state(path)
+        except PolicyFormatError as exc:
+            raise CheckpointError(f"--init-actor: {exc}") from exc
+        info = {k: meta.get(k) for k in ("settings", "steps", "n_obs", "seed")}
+        return state, {**info, "source": str(path)}
+    raise CheckpointError(f"--init-actor: {str(path)!r} is neither a trainer file (deployed.pt, "
+                          f"checkpoint.pt, validated snapshot) nor a policy file")

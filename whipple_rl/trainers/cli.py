@@ -23,6 +23,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mirror-augment", action="store_true",
                         help="store every transition with its mirror image (y -> -y, steering negated) in "
                              "the replay buffer")
+    parser.add_argument("--init-actor", default=None, metavar="SOURCE",
+                        help="start from a trained actor instead of a random one: 'pretrained', a run folder, "
+                             "a deployed.pt / validated snapshot / checkpoint.pt, or an exported policy file "
+                             "(critics start fresh); ignored with --resume")
+    parser.add_argument("--start-part", type=int, default=1, choices=(1, 2, 3, 4),
+                        help="curriculum part of the first resets (4: the full ranges at once; "
+                             "a passed validation in part 4 ends the curriculum)")
+    parser.add_argument("--critic-warmup", type=int, default=0, metavar="N",
+                        help="the first N updates train the critics only (actor and entropy coefficient "
+                             "held), for a run started from --init-actor")
+    parser.add_argument("--lr", type=float, default=None, help="override the preset's learning rate")
+    parser.add_argument("--alpha-init", type=float, default=None,
+                        help="override the preset's initial entropy coefficient")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
     parser.add_argument("--workers", type=int, default=None, help="override the preset's env workers")
     parser.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
@@ -41,6 +54,11 @@ def config_from_args(args: argparse.Namespace):
     if args.workers is not None:
         preset = preset.with_(workers=args.workers,
                               frames_per_batch=max(args.workers, preset.frames_per_batch // args.workers * args.workers))
+    changes = {k: v for k, v in (("lr", args.lr), ("alpha_init", args.alpha_init)) if v is not None}
+    if changes:
+        preset = preset.with_(**changes)  # ValueError for values <= 0
+    if args.critic_warmup < 0:
+        raise ValueError(f"--critic-warmup must be >= 0, got {args.critic_warmup}")
     if args.total_steps < 0:
         raise ValueError(f"--total-steps must be >= 0, got {args.total_steps}")
     extra = {}
@@ -51,7 +69,9 @@ def config_from_args(args: argparse.Namespace):
     return TrainConfig(settings=args.settings, seed=args.seed, total_steps=args.total_steps, out_dir=args.out,
                        preset=preset, resume=args.resume, save_buffer=args.save_buffer,
                        checkpoint_every=args.checkpoint_every, progress=not args.no_progress,
-                       keep_validated=args.keep_validated, mirror_augment=args.mirror_augment, command=_command_line(args), **extra)
+                       keep_validated=args.keep_validated, mirror_augment=args.mirror_augment,
+                       init_actor=args.init_actor, start_part=args.start_part, critic_warmup=args.critic_warmup,
+                       command=_command_line(args), **extra)
 
 
 def _command_line(args: argparse.Namespace) -> str:
@@ -68,6 +88,16 @@ def _command_line(args: argparse.Namespace) -> str:
         parts.append("--keep-validated")
     if args.mirror_augment:
         parts.append("--mirror-augment")
+    if args.init_actor is not None:
+        parts += ["--init-actor", args.init_actor]
+    if args.start_part != 1:
+        parts += ["--start-part", str(args.start_part)]
+    if args.critic_warmup:
+        parts += ["--critic-warmup", str(args.critic_warmup)]
+    if args.lr is not None:
+        parts += ["--lr", repr(args.lr)]
+    if args.alpha_init is not None:
+        parts += ["--alpha-init", repr(args.alpha_init)]
     if args.checkpoint_every != 25_000:
         parts += ["--checkpoint-every", str(args.checkpoint_every)]
     if args.workers is not None:

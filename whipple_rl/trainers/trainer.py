@@ -84,6 +84,10 @@ class TrainConfig:
     keep_validated: bool = False       # also write every successful validation after the curriculum end
                                        # to OUT/validated/step-NNNNNNNNN.pt (deployed.pt format, ~50 kB each)
     mirror_augment: bool = False       # store every transition with its mirror image (trainers.augment)
+    # starting from a trained actor (fine-tuning); ignored on resume
+    init_actor: str | None = None      # checkpoint.initial_actor_state source: "pretrained", a run, a file
+    start_part: int = 1                # curriculum part of the first resets (4: the full ranges at once)
+    critic_warmup: int = 0             # first updates train the critics only (actor and alpha held)
 
 
 @dataclass
@@ -328,6 +332,15 @@ class Trainer:
         self.obs_scale = observation_scale(cfg.settings, self.n_obs) if p.scale_observations else None
         self.sac = build_sac(self.n_obs, p, obs_scale=self.obs_scale)
         self.curriculum = Curriculum(cfg.n_dec, cfg.for_part, cfg.lerp)
+        if cfg.start_part not in (1, 2, 3, 4):
+            raise ValueError(f"start_part must be 1..4, got {cfg.start_part!r}")
+        if cfg.critic_warmup < 0:
+            raise ValueError(f"critic_warmup must be >= 0, got {cfg.critic_warmup!r}")
+        self.start_info = {"init_actor": None, "start_part": int(cfg.start_part)}
+        if self._resume_data is None:
+            self.curriculum.state.part = int(cfg.start_part)
+            if cfg.init_actor is not None:
+                self.start_info["init_actor"] = self._load_initial_actor(cfg.init_actor)
         self.schedule = ValidationSchedule(p.workers, cfg.n_max, cfg.min_gap)
         self.rb = self._make_buffer()
         self._mirror_signs = self._check_mirror_signs() if cfg.mirror_augment else None
@@ -338,6 +351,23 @@ class Trainer:
         self._ep_done_rewards: list[float] = []
         self._ep_done_lens: list[int] = []
         self._loggers = self._make_loggers()
+
+    def _load_initial_actor(self, source: str) -> dict:
+        """Load the actor network of ``source`` (checkpoint.initial_actor_state) into the learner."""
+        state, info = ckpt.initial_actor_state(source)
+        if info.get("settings") not in (None, self.cfg.settings):
+            raise ckpt.CheckpointError(f"--init-actor {source!r} was trained with settings {info['settings']!r}, "
+                                       f"not {self.cfg.settings!r}")
+        own = self.sac.actor_net.state_dict()
+        if set(state) != set(own) or any(tuple(state[k].shape) != tuple(v.shape) for k, v in own.items()):
+            mine = {k: tuple(v.shape) for k, v in own.items()}
+            theirs = {k: tuple(v.shape) for k, v in state.items()}
+            raise ckpt.CheckpointError(f"--init-actor {source!r}: its network {theirs} does not fit the preset's "
+                                       f"{self.preset.name!r} actor {mine} (hidden {list(self.preset.hidden)}, "
+                                       f"{self.n_obs} observations)")
+        with torch.no_grad():  # in place: the loss holds the same parameter tensors
+            self.sac.actor_net.load_state_dict(state)
+        return {k: info.get(k) for k in ("source", "steps", "seed")}
 
     def _check_mirror_signs(self) -> torch.Tensor:
         from whipple_rl.settings import mirror_signs
@@ -402,6 +432,7 @@ class Trainer:
         self._time_collect_before = float(c.get("time_collect_s", 0.0))
         self.validations = list(d["validations"])
         self.deployed, self.best = d.get("deployed"), d.get("best")
+        self.start_info = d.get("start") or {"init_actor": None, "start_part": 1}
         self.last_checkpoint_steps = self.steps
         ckpt.set_rng_state(d["rng"])
         buf = self.out / "buffer"
@@ -451,6 +482,7 @@ class Trainer:
             "current_actor": self._record("checkpoint_current", self.steps, None, self.curriculum.complete),
             "rng": ckpt.rng_state(),
             "buffer": bool(self.cfg.save_buffer),
+            "start": self.start_info,
         }
         if self.cfg.save_buffer:
             ckpt.save_buffer_atomic(self.rb, self.out / "buffer")
@@ -468,6 +500,7 @@ class Trainer:
         return {
             "status": status, "settings": self.cfg.settings, "preset": self.preset.name, "seed": self.cfg.seed,
             "command": self.cfg.command, "mirror_augment": bool(self.cfg.mirror_augment),
+            "start": getattr(self, "start_info", None), "critic_warmup": int(self.cfg.critic_warmup),
             "steps": self.steps, "updates": self.updates, "episodes": self.episodes,
             "curriculum_part": self.curriculum.part, "curriculum_complete": self.curriculum.complete,
             "steps_to_curriculum_end": self.curriculum.state.steps_to_end,
@@ -544,7 +577,8 @@ class Trainer:
                            f"actor {float(out['loss_actor'])}, qvalue {float(out['loss_qvalue'])}, "
                            f"alpha {float(out['loss_alpha'])}")
 
-        out = sac_update(self.sac, self.rb.sample(), on_nonfinite=stop)
+        out = sac_update(self.sac, self.rb.sample(), on_nonfinite=stop,
+                         update_actor=self.updates >= self.cfg.critic_warmup)
         self.updates += 1
         self._session_updates += 1
         self._loss_acc.append(tuple(float(out[k].detach()) for k in ("loss_actor", "loss_qvalue", "loss_alpha",
