@@ -91,12 +91,15 @@ def test_cli_fine_tune_flags(tmp_path):
     out = tmp_path / "cli"
     args = ["train", "--standin-env", "--total-steps", "400", "--out", str(out), "--workers", "1",
             "--no-progress", "--init-actor", str(path), "--start-part", "4", "--critic-warmup", "100000",
-            "--lr", "0.0001", "--alpha-init", "0.01"]
+            "--lr", "0.0001", "--alpha-init", "0.01", "--actor-lr", "2e-05"]
     assert main(args) == 0
     s = json.loads((out / "summary.json").read_text())
     assert "--init-actor" in s["command"] and "--lr 0.0001" in s["command"] and "--alpha-init 0.01" in s["command"]
     ck = ckpt.load_checkpoint(out)
     assert ck["preset"]["lr"] == 1e-4 and ck["preset"]["alpha_init"] == 0.01
+    assert [g["lr"] for g in ck["optim_actor"]["param_groups"]] == [2e-5]
+    assert [g["lr"] for g in ck["optim_critic"]["param_groups"]] == [1e-4]
+    assert s["actor_lr"] == 2e-5 and "--actor-lr 2e-05" in s["command"]
     assert _same(ck["current_actor"]["net_state"], state)
     assert main(["train", "--standin-env", "--total-steps", "10", "--out", str(tmp_path / "x"),
                  "--lr", "0"]) == 2

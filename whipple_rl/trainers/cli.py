@@ -34,6 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the first N updates train the critics only (actor and entropy coefficient "
                              "held), for a run started from --init-actor")
     parser.add_argument("--lr", type=float, default=None, help="override the preset's learning rate")
+    parser.add_argument("--actor-lr", type=float, default=None,
+                        help="the actor's learning rate, if not the preset's (or --lr): e.g. a small one "
+                             "to fine-tune a trained actor")
     parser.add_argument("--alpha-init", type=float, default=None,
                         help="override the preset's initial entropy coefficient")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
@@ -71,6 +74,7 @@ def config_from_args(args: argparse.Namespace):
                        checkpoint_every=args.checkpoint_every, progress=not args.no_progress,
                        keep_validated=args.keep_validated, mirror_augment=args.mirror_augment,
                        init_actor=args.init_actor, start_part=args.start_part, critic_warmup=args.critic_warmup,
+                       actor_lr=args.actor_lr,
                        command=_command_line(args), **extra)
 
 
@@ -96,6 +100,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--critic-warmup", str(args.critic_warmup)]
     if args.lr is not None:
         parts += ["--lr", repr(args.lr)]
+    if args.actor_lr is not None:
+        parts += ["--actor-lr", repr(args.actor_lr)]
     if args.alpha_init is not None:
         parts += ["--alpha-init", repr(args.alpha_init)]
     if args.checkpoint_every != 25_000:

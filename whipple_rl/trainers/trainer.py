@@ -88,6 +88,7 @@ class TrainConfig:
     init_actor: str | None = None      # checkpoint.initial_actor_state source: "pretrained", a run, a file
     start_part: int = 1                # curriculum part of the first resets (4: the full ranges at once)
     critic_warmup: int = 0             # first updates train the critics only (actor and alpha held)
+    actor_lr: float | None = None      # the actor's learning rate, if not the preset's lr
 
 
 @dataclass
@@ -336,6 +337,8 @@ class Trainer:
             raise ValueError(f"start_part must be 1..4, got {cfg.start_part!r}")
         if cfg.critic_warmup < 0:
             raise ValueError(f"critic_warmup must be >= 0, got {cfg.critic_warmup!r}")
+        if cfg.actor_lr is not None and not float(cfg.actor_lr) > 0:
+            raise ValueError(f"actor_lr must be > 0, got {cfg.actor_lr!r}")
         self.start_info = {"init_actor": None, "start_part": int(cfg.start_part)}
         if self._resume_data is None:
             self.curriculum.state.part = int(cfg.start_part)
@@ -346,6 +349,9 @@ class Trainer:
         self._mirror_signs = self._check_mirror_signs() if cfg.mirror_augment else None
         if self._resume_data is not None:
             self._restore(self._resume_data)
+        if cfg.actor_lr is not None:  # after a restore, whose optimiser state holds the old rate
+            for group in self.sac.optim_actor.param_groups:
+                group["lr"] = float(cfg.actor_lr)
         self.det = deterministic_actor(self.n_obs, p.hidden, obs_scale=self.obs_scale)
         self._runs: dict[int, tuple[float, int]] = {}
         self._ep_done_rewards: list[float] = []
@@ -501,6 +507,7 @@ class Trainer:
             "status": status, "settings": self.cfg.settings, "preset": self.preset.name, "seed": self.cfg.seed,
             "command": self.cfg.command, "mirror_augment": bool(self.cfg.mirror_augment),
             "start": getattr(self, "start_info", None), "critic_warmup": int(self.cfg.critic_warmup),
+            "actor_lr": self.cfg.actor_lr,
             "steps": self.steps, "updates": self.updates, "episodes": self.episodes,
             "curriculum_part": self.curriculum.part, "curriculum_complete": self.curriculum.complete,
             "steps_to_curriculum_end": self.curriculum.state.steps_to_end,
