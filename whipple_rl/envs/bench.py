@@ -9,10 +9,13 @@ measured in chunks alternating with the env's; each rate is its fastest chunk's 
 shared; the bicycle section does the same). ``env_vs_sim_ratio`` = env / bare simulation.
 ``env_overhead_ratio`` = env_steps_per_s / ``control_steps_per_s`` of the bicycle section (when that
 section ran before this one; target >= 0.8).
-``parallel_env_steps_per_s``: ``make_parallel_env(2)`` (ParallelEnv whose parent sleeps between polls),
-total steps per second of both workers; ``parallel_speedup`` = parallel / single (target >= 1.6);
+``parallel_env_steps_per_s``: a ``PoliteParallelEnv`` of 2 workers (what ``make_parallel_env(2)``
+gives: the parent naps, then yields; the workers spin on their pipe before blocking), total steps
+per second of both workers; ``parallel_speedup`` = parallel / single (target >= 1.6);
 full run only: ``env_training_keys_steps_per_s`` and ``parallel_env_training_keys_steps_per_s`` with
-``keys=TRAINING_KEYS``, ``parallel_env_steps_per_s_spinning`` for TorchRL's stock ParallelEnv.
+``keys=TRAINING_KEYS``, ``parallel_env_steps_per_s_blocking_workers`` with ``worker_spin_s=0``
+(workers block on their pipe at once), ``parallel_env_steps_per_s_spinning`` for TorchRL's stock
+ParallelEnv.
 Every rate is its fastest chunk's (the machine may be shared; the bicycle section does the same).
 """
 from __future__ import annotations
@@ -142,17 +145,22 @@ def measure_env_and_sim(n_steps: int = 1000, chunks: int = 10, settings: str = "
 
 
 def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = "prop", seed: int = 0,
-                     polite: bool = True, keys=None, chunks: int = 10) -> float:
+                     polite: bool = True, keys=None, chunks: int = 10, worker_spin_s: float | None = None) -> float:
     """Total steps per second of a ParallelEnv(num_workers) of transformed envs (n_steps per worker,
-    fastest chunk); ``polite=False``: TorchRL's stock ParallelEnv."""
+    fastest chunk); ``polite=False``: TorchRL's stock ParallelEnv; ``worker_spin_s``: the
+    ``PoliteParallelEnv`` argument (None: its default)."""
     from torchrl.envs import ParallelEnv
 
     from .factory import make_env
     from .parallel import PoliteParallelEnv
 
-    cls = PoliteParallelEnv if polite else ParallelEnv
-    penv = cls(num_workers, functools.partial(make_env, settings, speed=BENCH_SPEED, keys=keys),
-               mp_start_method="fork")
+    factory = functools.partial(make_env, settings, speed=BENCH_SPEED, keys=keys)
+    if not polite:
+        penv = ParallelEnv(num_workers, factory, mp_start_method="fork")
+    elif worker_spin_s is None:
+        penv = PoliteParallelEnv(num_workers, factory, mp_start_method="fork")
+    else:
+        penv = PoliteParallelEnv(num_workers, factory, mp_start_method="fork", worker_spin_s=worker_spin_s)
     try:
         penv.set_seed(seed)
         return _best_rate(_Stepper(penv), n_steps, chunks, steps_per_call=num_workers)
@@ -177,5 +185,6 @@ def run(quick: bool = False, context: Optional[dict] = None) -> dict:
     if not quick:
         out["env_training_keys_steps_per_s"] = measure_env(n, keys=TRAINING_KEYS, chunks=15)
         out["parallel_env_training_keys_steps_per_s"] = measure_parallel(n, keys=TRAINING_KEYS, chunks=15)
+        out["parallel_env_steps_per_s_blocking_workers"] = measure_parallel(n, chunks=15, worker_spin_s=0.0)
         out["parallel_env_steps_per_s_spinning"] = measure_parallel(n, polite=False, chunks=15)
     return out
