@@ -10,7 +10,7 @@ many cores as workers that halves what the workers get. ``PoliteParallelEnv`` ch
 * each worker, between two commands, polls its pipe with ``os.sched_yield()`` for up to
   ``WORKER_SPIN_S`` before it blocks. A step that follows a blocking wait ran slower on the
   2-core machine this was measured on (its core had gone idle); spinning workers took
-  ``parallel_env_steps_per_s`` from 0.7-0.8 x to 1.3-1.4 x one env (docs/environment.md).
+  ``parallel_env_steps_per_s`` from 0.6-1.1 x to 1.2-1.3 x one env (docs/environment.md).
   ``worker_spin_s=0`` turns it off.
 """
 from __future__ import annotations
