@@ -196,7 +196,12 @@ class _Collection:
             self.shared = SharedCurriculum(out / ".curriculum.shm", create=True)
             fns = [functools.partial(_worker_env, factory, cfg.settings, seed_base + i, cfg.env_kwargs,
                                      self.shared, cfg.for_part, cfg.lerp) for i in range(p.workers)]
-            self._make = lambda: MultiAsyncCollector(fns, train_actor, **common)
+            from torchrl.weight_update import SharedMemWeightSyncScheme
+
+            # atomic: the workers copy new weights at sync_weights() (after each batch of updates)
+            # while no policy call runs, so a policy call never reads half of an optimizer step
+            schemes = {"policy": SharedMemWeightSyncScheme(atomic=True)}
+            self._make = lambda: MultiAsyncCollector(fns, train_actor, weight_sync_schemes=schemes, **common)
             return
         from torchrl.collectors import Collector
         from torchrl.envs import ParallelEnv
@@ -581,8 +586,8 @@ class Trainer:
     def _update(self) -> None:
         def stop(out):
             raise _NaNLoss(f"non-finite loss at step {self.steps}, update {self.updates}: "
-                           f"actor {float(out['loss_actor'])}, qvalue {float(out['loss_qvalue'])}, "
-                           f"alpha {float(out['loss_alpha'])}")
+                           f"actor {out['loss_actor'].item()}, qvalue {out['loss_qvalue'].item()}, "
+                           f"alpha {out['loss_alpha'].item()}")
 
         out = sac_update(self.sac, self.rb.sample(), on_nonfinite=stop,
                          update_actor=self.updates >= self.cfg.critic_warmup)
