@@ -152,15 +152,14 @@ def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = 
     from torchrl.envs import ParallelEnv
 
     from .factory import make_env
-    from .parallel import PoliteParallelEnv
+    from .parallel import WORKER_SPIN_S, PoliteParallelEnv
 
     factory = functools.partial(make_env, settings, speed=BENCH_SPEED, keys=keys)
     if not polite:
         penv = ParallelEnv(num_workers, factory, mp_start_method="fork")
-    elif worker_spin_s is None:
-        penv = PoliteParallelEnv(num_workers, factory, mp_start_method="fork")
     else:
-        penv = PoliteParallelEnv(num_workers, factory, mp_start_method="fork", worker_spin_s=worker_spin_s)
+        spin = WORKER_SPIN_S if worker_spin_s is None else worker_spin_s
+        penv = PoliteParallelEnv(num_workers, factory, mp_start_method="fork", worker_spin_s=spin)
     try:
         penv.set_seed(seed)
         return _best_rate(_Stepper(penv), n_steps, chunks, steps_per_call=num_workers)

@@ -253,15 +253,19 @@ class TorchPolicy:
             self.module = _load_program(Path(self.source))
 
 
-def _load_program(path: Path):
+def _load_exported(path: Path):
+    """The ``torch.export`` program of a policy file (PolicyFormatError when it does not load)."""
     import torch
 
     try:
         with open(path, "rb") as fh:
-            program = torch.export.load(io.BytesIO(fh.read()))
+            return torch.export.load(io.BytesIO(fh.read()))
     except Exception as exc:  # torch raises various types for foreign archives
         raise PolicyFormatError(f"{str(path)!r}: cannot load the exported actor ({type(exc).__name__}: {exc})") from exc
-    return program.module()
+
+
+def _load_program(path: Path):
+    return _load_exported(path).module()
 
 
 def load_policy_file(path: str | os.PathLike) -> TorchPolicy:
@@ -287,14 +291,8 @@ def exported_actor_net_state(path: str | os.PathLike) -> tuple[dict, dict[str, A
     holds no such network (an exported baseline, a foreign module).
     """
     path = Path(path)
-    read_policy_metadata(path)  # format checks first
-    import torch
-
-    try:
-        with open(path, "rb") as fh:
-            program = torch.export.load(io.BytesIO(fh.read()))
-    except Exception as exc:
-        raise PolicyFormatError(f"{str(path)!r}: cannot load the exported actor ({type(exc).__name__}: {exc})") from exc
+    meta = read_policy_metadata(path)  # format checks first
+    program = _load_exported(path)
     state: dict = {}
     for key, value in program.state_dict.items():
         head, sep, tail = key.rpartition("net.")
@@ -305,4 +303,4 @@ def exported_actor_net_state(path: str | os.PathLike) -> tuple[dict, dict[str, A
     if not any(k.endswith(".weight") for k in state):
         raise PolicyFormatError(f"{str(path)!r}: no trainer actor network inside (parameters: "
                                 f"{', '.join(sorted(program.state_dict)) or 'none'})")
-    return state, read_policy_metadata(path)
+    return state, meta

@@ -191,7 +191,6 @@ def initial_actor_state(source: str | os.PathLike) -> tuple[dict, dict]:
         raise CheckpointError(f"--init-actor: no such file or run folder: {text!r}")
     import zipfile
 
-    data = None
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception:
