@@ -133,6 +133,23 @@ def deployed_record(net_state: dict, *, n_obs: int, hidden: tuple[int, ...], lim
             "validation_error": None if validation_error is None else float(validation_error)}
 
 
+def _run_file(path: Path) -> Path:
+    """A run folder's actor file (``deployed.pt``, else ``checkpoint.pt``); any other path as is."""
+    if path.is_dir():
+        return path / DEPLOYED_NAME if (path / DEPLOYED_NAME).exists() else path / CHECKPOINT_NAME
+    return path
+
+
+def _actor_record(data, fmt) -> dict | None:
+    """The deployed-actor record of a loaded trainer file of format ``fmt`` (a checkpoint: its
+    deployed actor, else its current one); None for any other format."""
+    if fmt == DEPLOYED_FORMAT:
+        return data
+    if fmt == CHECKPOINT_FORMAT:
+        return data.get("deployed") or data["current_actor"]
+    return None
+
+
 def load_deterministic_actor(run_dir_or_checkpoint: str | os.PathLike) -> tuple[torch.nn.Module, dict]:
     """The deployed deterministic actor of a run and its metadata.
 
@@ -144,9 +161,7 @@ def load_deterministic_actor(run_dir_or_checkpoint: str | os.PathLike) -> tuple[
     """
     from .agent import deterministic_actor
 
-    path = Path(run_dir_or_checkpoint)
-    if path.is_dir():
-        path = path / DEPLOYED_NAME if (path / DEPLOYED_NAME).exists() else path / CHECKPOINT_NAME
+    path = _run_file(Path(run_dir_or_checkpoint))
     if not path.exists():
         raise CheckpointError(f"no deployed actor or checkpoint at {str(run_dir_or_checkpoint)!r}")
     try:
@@ -154,11 +169,8 @@ def load_deterministic_actor(run_dir_or_checkpoint: str | os.PathLike) -> tuple[
         fmt = data.get("format") if isinstance(data, dict) else None
     except Exception as exc:
         raise CheckpointError(f"{str(path)!r} is unreadable ({type(exc).__name__}: {exc})") from exc
-    if fmt == DEPLOYED_FORMAT:
-        rec = data
-    elif fmt == CHECKPOINT_FORMAT:
-        rec = data.get("deployed") or data["current_actor"]
-    else:
+    rec = _actor_record(data, fmt)
+    if rec is None:
         raise CheckpointError(f"{str(path)!r} is neither a deployed actor nor a checkpoint")
     module = deterministic_actor(rec["n_obs"], tuple(rec["hidden"]), rec["net_state"], rec["limit"])
     meta = {k: v for k, v in rec.items() if k not in ("net_state", "format", "version")}
@@ -185,8 +197,7 @@ def initial_actor_state(source: str | os.PathLike) -> tuple[dict, dict]:
             raise CheckpointError(f"no shipped agent at {str(path)!r} to start from")
     else:
         path = Path(text).expanduser()
-    if path.is_dir():
-        path = path / DEPLOYED_NAME if (path / DEPLOYED_NAME).exists() else path / CHECKPOINT_NAME
+    path = _run_file(path)
     if not path.is_file():
         raise CheckpointError(f"--init-actor: no such file or run folder: {text!r}")
     import zipfile
@@ -195,9 +206,8 @@ def initial_actor_state(source: str | os.PathLike) -> tuple[dict, dict]:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception:
         data = None
-    fmt = data.get("format") if isinstance(data, dict) else None
-    if fmt in (DEPLOYED_FORMAT, CHECKPOINT_FORMAT):
-        rec = data if fmt == DEPLOYED_FORMAT else (data.get("deployed") or data["current_actor"])
+    rec = _actor_record(data, data.get("format") if isinstance(data, dict) else None)
+    if rec is not None:
         info = {k: rec.get(k) for k in ("settings", "steps", "n_obs", "hidden", "seed")}
         return dict(rec["net_state"]), {**info, "source": str(path)}
     if zipfile.is_zipfile(path):
