@@ -116,8 +116,11 @@ def test_ride_with_animation_and_exudyn_solution(tmp_path, capsys):
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["steps"] == 60 and not summary["failed"] and summary["path"] == "random"
+    assert {r["segment"] for r in summary["segments"]} <= {"line", "arc", "lane_change"}
+    assert sum(r["samples"] for r in summary["segments"]) == 61
     _png(out / "ride_over_arclength.png")
     _png(out / "trajectory.png")
+    _png(out / "distance_by_segment.png")
     with Image.open(out / "ride.gif") as gif:
         assert gif.n_frames > 10
     sol = LoadSolutionFile(str(out / "exudyn_solution.txt"), verbose=False)

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from whipple_rl.evaluation.metrics import (DEFAULT_SPEEDS, aggregate_T, check_speed, distance_metrics,
-                                           failure_reason, parse_speeds, policy_summary)
+                                           failure_reason, parse_speeds, policy_summary,
+                                           segment_metrics)
 
 
 def test_distance_metrics():
@@ -69,3 +70,36 @@ def test_parse_speeds():
     with pytest.raises(ValueError):
         check_speed(0.0)
     assert check_speed(10.0) == 10.0
+
+
+def test_segment_metrics_by_hand():
+    d = [0.1, 0.3, 0.2, 0.0, 0.4, 1.0]
+    el = [0, 1, 1, 2, 3, 5]
+    rows = segment_metrics(d, el, {"bend": (1,), "pair": (2, 3)})
+    assert [r.segment for r in rows] == ["bend", "pair", "other"]
+    bend, pair, other = rows
+    assert bend.samples == 2 and bend.mean_distance == pytest.approx(0.25) and bend.max_distance == pytest.approx(0.3)
+    assert pair.samples == 2 and pair.mean_distance == pytest.approx(0.2) and pair.max_distance == pytest.approx(0.4)
+    assert other.samples == 2 and other.mean_distance == pytest.approx(0.55)   # elements 0 and 5
+    assert bend.time_share == pytest.approx(2 / 6)
+    assert bend.distance_share == pytest.approx(0.5 / 2.0) and other.distance_share == pytest.approx(1.1 / 2.0)
+    assert sum(r.time_share for r in rows) == pytest.approx(1.0)
+    assert sum(r.distance_share for r in rows) == pytest.approx(1.0)
+    # no rest row; a segment the ride never reached
+    rows = segment_metrics(d, el, {"bend": (1,), "never": (9,)}, rest=None)
+    assert [r.segment for r in rows] == ["bend", "never"]
+    assert rows[1].samples == 0 and np.isnan(rows[1].mean_distance) and rows[1].distance_share == 0.0
+    assert rows[1].as_dict()["segment"] == "never"
+
+
+def test_segment_metrics_bad_input():
+    with pytest.raises(ValueError, match="same length"):
+        segment_metrics([0.1, 0.2], [0], {"a": (0,)})
+    with pytest.raises(ValueError, match="two segments"):
+        segment_metrics([0.1], [0], {"a": (0, 1), "b": (1,)})
+    with pytest.raises(ValueError, match="finite"):
+        segment_metrics([np.nan], [0], {"a": (0,)})
+    with pytest.raises(ValueError, match="integers"):
+        segment_metrics([0.1], [0.5], {"a": (0,)})
+    with pytest.raises(ValueError, match="rest"):
+        segment_metrics([0.1], [0], {"other": (0,)})

@@ -78,3 +78,39 @@ def test_an_open_path_whose_float32_length_rounds_down_still_ends():
     r = ride("lqr", path, 4.0)
     assert r.completed and not r.failed
     assert r.t[-1] < path.length / 4.0 * 1.1
+
+
+def test_segment_metrics_of_a_ride(tmp_path):
+    """On the benchmark path the rows are its named segments plus the straights; elsewhere element kinds."""
+    from whipple_rl.paths import BENCHMARK_SEGMENTS
+
+    r = ride("lqr", "benchmark", 5.0, until_s=45.0)   # start straight, lane change, straight, into the slalom
+    rows = {m.segment: m for m in r.segment_metrics()}
+    assert list(rows) == list(BENCHMARK_SEGMENTS) + ["other"]
+    idx = r.element_index()
+    assert idx[0] == 0 and set(idx.tolist()) <= {0, 1, 2, 3, 4}
+    lane = r.t0[idx == 1]
+    assert rows["lane_change"].samples == len(lane) > 50        # 20 m at 5 m/s = 80 control steps
+    assert rows["lane_change"].mean_distance == pytest.approx(float(lane.mean()))
+    assert rows["full_circle"].samples == 0 and rows["corners"].samples == 0
+    assert sum(m.samples for m in rows.values()) == len(r.t0)
+    assert sum(m.distance_share for m in rows.values()) == pytest.approx(1.0)
+    from PIL import Image
+
+    from whipple_rl.evaluation.figures import plot_distance_by_segment
+
+    png = plot_distance_by_segment(r, tmp_path / "segments.png")
+    with Image.open(png) as im:
+        assert im.size[0] > 500 and im.size[1] > 400
+
+    path = Path([Line(10.0), Arc(20.0, 0.5), Line(10.0)])
+    r2 = ride("lqr", path, 5.0)
+    kinds = r2.segment_metrics()
+    assert [m.segment for m in kinds] == ["line", "arc"]          # both lines in one row, no rest row
+    assert kinds[0].samples + kinds[1].samples == len(r2.t0)
+    line, arc = kinds
+    assert arc.samples > 0 and line.samples > arc.samples    # 20 m of line, 10 m of arc
+    with pytest.raises(ValueError, match="no path"):
+        from dataclasses import replace
+
+        replace(r, path=None).segment_metrics()

@@ -1,4 +1,5 @@
-"""``whipple-rl ride``: one ride with its figures (and optionally a GIF and an Exudyn solution file).
+"""``whipple-rl ride``: one ride with its figures (and optionally a GIF and an Exudyn solution file), and
+its mean and max distance per segment of the path (``RideResult.segment_metrics``).
 
     whipple-rl ride --policy P --path benchmark --speed 4 --out DIR [--animate] [--exudyn-solution]
 """
@@ -34,7 +35,7 @@ def ride_and_plot(policy, path_kind, speed, out, duration=None, seed=0, animate=
 
     import numpy as np
 
-    from whipple_rl.evaluation.figures import plot_ride_over_arclength, plot_trajectory
+    from whipple_rl.evaluation.figures import plot_distance_by_segment, plot_ride_over_arclength, plot_trajectory
     from whipple_rl.evaluation.metrics import check_speed
     from whipple_rl.evaluation.rides import ride
     from whipple_rl.evaluation.sweeps import RANDOM_DURATION, random_eval_path
@@ -53,7 +54,8 @@ def ride_and_plot(policy, path_kind, speed, out, duration=None, seed=0, animate=
     result = ride(policy, path, speed, duration=duration, settings=settings, label=label or str(policy),
                   path_name=path_kind, record_ode2=exudyn_solution)
     figures = [plot_ride_over_arclength(result, out / "ride_over_arclength.png"),
-               plot_trajectory(result, out / "trajectory.png")]
+               plot_trajectory(result, out / "trajectory.png"),
+               plot_distance_by_segment(result, out / "distance_by_segment.png")]
     if animate:
         from whipple_rl.evaluation.animation import animate_ride
 
@@ -66,9 +68,22 @@ def ride_and_plot(policy, path_kind, speed, out, duration=None, seed=0, animate=
                         action=result.action, P=result.P, Q=result.Q, observation=result.observation)
     summary = dict(result.summary(), policy=result.policy, settings=result.settings, path=path_kind,
                    path_length_m=float(path.length), path_seed=seed if path_kind == "random" else None,
-                   clipped_actions=result.clipped_actions, files=[str(f) for f in figures] + [str(out / "ride.npz")])
+                   clipped_actions=result.clipped_actions,
+                   segments=[m.as_dict() for m in result.segment_metrics()], files=[str(f) for f in figures] + [str(out / "ride.npz")])
     write_json(summary, out / "ride.json")
     return summary
+
+
+def format_segments(rows) -> str:
+    """The per-segment table of ``ride.json``'s ``segments`` rows (distances in m, shares in %)."""
+    lines = [f"{'segment':<18} {'time %':>7} {'mean m':>7} {'max m':>7} {'share of sum %':>15}"]
+    for r in rows:
+        if r["samples"] == 0:
+            lines.append(f"{r['segment']:<18} {0.0:7.1f} {'-':>7} {'-':>7} {0.0:15.1f}")
+            continue
+        lines.append(f"{r['segment']:<18} {100 * r['time_share']:7.1f} {r['mean_distance']:7.3f} "
+                     f"{r['max_distance']:7.3f} {100 * r['distance_share']:15.1f}")
+    return "\n".join(lines)
 
 
 def run(args) -> int:
@@ -85,5 +100,6 @@ def run(args) -> int:
         print(f"{summary['policy']} on the {summary['path']} path at {summary['speed']:g} m/s: {state}; "
               f"mean distance {summary['mean_distance']:.3f} m, max distance {summary['max_distance']:.3f} m, "
               f"{summary['ride_time_s']:.1f} s ridden in {summary['wall_time_s']:.1f} s")
+        print(format_segments(summary["segments"]))
     eprint(f"wrote {args.out}/ride.json and figures")
     return 0

@@ -141,6 +141,54 @@ def plot_ride_over_arclength(result, out: str | Path, s_max: float = 200.0, titl
     return _save(fig, out)
 
 
+def plot_distance_by_segment(result, out: str | Path, title: str | None = None) -> Path:
+    """Where a ride's distance comes from: t0 = d(P, P_P0) (m) over the arc length s of P_P0 (m) with
+    the path's segments shaded (``RideResult.segments``), and per segment its mean (bar) and max (dot)
+    distance, labelled with its share of the ride's summed distance."""
+    plt = _plt()
+    segments, rest = result.segments()
+    rows = result.segment_metrics(segments, rest=rest)
+    path = result.path
+    starts = np.asarray(path.element_starts, dtype=float)
+    lengths = np.array([e.arc_length for e in path.elements], dtype=float)
+    fig, (ax0, ax1) = plt.subplots(2, 1, figsize=(9, 6.5), gridspec_kw={"height_ratios": [1.3, 1.0]})
+    s = np.asarray(result.s, dtype=float)
+    s_path = s % path.length if path.closed else s
+    colours = {name: f"C{(j + 1) % 10}" for j, name in enumerate(segments)}
+    for name, members in segments.items():
+        for j, k in enumerate(sorted(members)):
+            ax0.axvspan(starts[k], starts[k] + lengths[k], color=colours[name], alpha=0.18, lw=0,
+                        label=name if j == 0 else None)
+    t0 = np.asarray(result.t0, dtype=float)
+    jumps = np.flatnonzero(np.abs(np.diff(s_path)) > 0.5 * float(path.length)) + 1   # P_P0 passed the start
+    ax0.plot(np.insert(s_path, jumps, np.nan), np.insert(t0, jumps, np.nan), color="k", lw=1.0, label="t0")
+    ax0.set_xlim(0.0, float(path.length) if path.closed else max(float(s_path.max()), 1e-6))
+    ax0.set_xlabel("arc length s of P_P0 (m)")
+    ax0.set_ylabel("distance t0 (m)")
+    ax0.grid(alpha=0.3)
+    ax0.legend(fontsize=7, ncol=4, loc="upper left")
+    names = [r.segment for r in rows]
+    y = np.arange(len(rows))
+    means = np.array([r.mean_distance for r in rows], dtype=float)
+    maxes = np.array([r.max_distance for r in rows], dtype=float)
+    ax1.barh(y, np.nan_to_num(means), color=[colours.get(n, "0.6") for n in names], alpha=0.8, label="mean")
+    ax1.plot(maxes, y, "o", color="k", ms=4, label="max")
+    for yi, r in zip(y, rows):
+        if r.samples:
+            ax1.annotate(f"{100 * r.distance_share:.0f} % of sum, {100 * r.time_share:.0f} % of time",
+                         (r.max_distance, yi), textcoords="offset points", xytext=(6, -3), fontsize=7)
+    ax1.set_yticks(y, names)
+    ax1.invert_yaxis()
+    ax1.set_xlabel("distance t0 (m)")
+    ax1.grid(alpha=0.3, axis="x")
+    ax1.legend(fontsize=7, loc="lower right")
+    ax1.set_xlim(0.0, 1.35 * float(np.nanmax(maxes)) if np.any(np.isfinite(maxes)) and np.nanmax(maxes) > 0 else 1.0)
+    ax0.set_title(title or f"{_short(result.policy)}, {result.path_name} path, {result.speed:g} m/s: "
+                           f"mean {result.mean_distance:.3f} m, max {result.max_distance:.3f} m")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
 def plot_trajectory(result, out: str | Path, n_frames: int = 6, title: str | None = None) -> Path:
     """The path, the trajectory of P and, at ``n_frames`` times, the preview points P_P0 .. P_P4."""
     from whipple_rl.paths import plot_path

@@ -7,6 +7,7 @@
 """
 from __future__ import annotations
 
+import math
 from collections import defaultdict
 from dataclasses import dataclass
 from typing import Iterable, Mapping, Sequence
@@ -28,6 +29,71 @@ def distance_metrics(distances: Sequence[float] | np.ndarray) -> tuple[float, fl
     if np.any(d < 0):
         raise ValueError("distances must be >= 0")
     return float(d.mean()), float(d.max())
+
+
+@dataclass(frozen=True)
+class SegmentMetrics:
+    """Distances of one ride within one segment of its path (a named group of path elements).
+
+    samples: control-step samples whose P_P0 lies on the segment; time_share: their share of the
+    ride's samples; mean_distance, max_distance: of t0 over those samples (m; NaN when none);
+    distance_share: the segment's share of the sum of t0 over the ride (how much of the ride's mean
+    distance it makes; its time share when every distance is 0).
+    """
+
+    segment: str
+    samples: int
+    time_share: float
+    mean_distance: float
+    max_distance: float
+    distance_share: float
+
+    def as_dict(self) -> dict:
+        return {"segment": self.segment, "samples": self.samples, "time_share": self.time_share,
+                "mean_distance": self.mean_distance, "max_distance": self.max_distance,
+                "distance_share": self.distance_share}
+
+
+def segment_metrics(distances: Sequence[float] | np.ndarray, element_index: Sequence[int] | np.ndarray,
+                    segments: Mapping[str, Sequence[int]], rest: str | None = "other") -> list[SegmentMetrics]:
+    """Per-segment mean and max of the distances t0 (m) of one ride.
+
+    ``element_index[i]``: index of the path element holding P_P0 at sample ``i``; ``segments``: name ->
+    element indices (e.g. ``whipple_rl.paths.BENCHMARK_SEGMENTS``; an element may belong to one
+    segment only). ``rest``: name of a last row for the samples on no segment (``None``: no such row).
+    Rows in the order of ``segments``; the time and distance shares over all rows sum to 1.
+    """
+    d = np.asarray(distances, dtype=float).ravel()
+    idx = np.asarray(element_index).ravel()
+    if d.shape != idx.shape:
+        raise ValueError(f"distances and element_index must have the same length, got {d.size} and {idx.size}")
+    distance_metrics(d)   # the same checks: non-empty, finite, >= 0
+    if not np.issubdtype(idx.dtype, np.integer):
+        raise ValueError(f"element_index must hold integers, got dtype {idx.dtype}")
+    seen: dict[int, str] = {}
+    for name, members in segments.items():
+        for k in members:
+            if int(k) in seen:
+                raise ValueError(f"element {int(k)} is in two segments: {seen[int(k)]!r} and {name!r}")
+            seen[int(k)] = name
+    if rest is not None and rest in segments:
+        raise ValueError(f"rest name {rest!r} is also a segment name")
+    total = float(d.sum())
+    groups = [(name, np.isin(idx, np.asarray(list(members), dtype=np.int64))) for name, members in segments.items()]
+    if rest is not None:
+        covered = np.zeros(idx.shape, dtype=bool)
+        for _, mask in groups:
+            covered |= mask
+        groups.append((rest, ~covered))
+    rows = []
+    for name, mask in groups:
+        n = int(mask.sum())
+        dm = d[mask]
+        rows.append(SegmentMetrics(
+            segment=str(name), samples=n, time_share=n / d.size,
+            mean_distance=float(dm.mean()) if n else math.nan, max_distance=float(dm.max()) if n else math.nan,
+            distance_share=float(dm.sum()) / total if total > 0 else (n / d.size)))
+    return rows
 
 
 def failure_reason(roll: float, distance: float, solver_ok: bool = True, solver_message: str = "",

@@ -83,6 +83,40 @@ class RideResult:
             pts.append(np.asarray(self.path.position(sk), dtype=float))
         return np.array(pts)
 
+    def element_index(self) -> np.ndarray:
+        """(n,) index of the path element holding P_P0 at each sample (needs ``path``)."""
+        if self.path is None:
+            raise ValueError("this result carries no path")
+        return np.array([self.path.element_at(float(s))[0] for s in self.s], dtype=np.int64)
+
+    def segments(self) -> tuple[dict, str | None]:
+        """(name -> element indices, name of the rest row or None): the default segmentation of
+        ``segment_metrics``: ``BENCHMARK_SEGMENTS`` and ``"other"`` (the straights) on the benchmark
+        path, else one segment per element kind (``"line"``, ``"arc"``, ``"lane_change"``), no rest."""
+        from whipple_rl.paths import BENCHMARK_ELEMENTS, BENCHMARK_SEGMENTS
+
+        if self.path is None:
+            raise ValueError("this result carries no path")
+        if tuple(self.path.elements) == tuple(BENCHMARK_ELEMENTS):
+            return dict(BENCHMARK_SEGMENTS), "other"
+        kinds: dict = {}
+        for k, e in enumerate(self.path.elements):
+            name = "".join("_" + c.lower() if c.isupper() else c for c in type(e).__name__).lstrip("_")
+            kinds.setdefault(name, []).append(k)
+        return kinds, None
+
+    def segment_metrics(self, segments=None, rest: str | None = "other") -> list:
+        """Mean and max distance per segment of the path (``metrics.segment_metrics`` rows).
+
+        ``segments``: name -> element indices (``rest`` names the row of the other samples); default:
+        :meth:`segments`.
+        """
+        from whipple_rl.evaluation.metrics import segment_metrics
+
+        if segments is None:
+            segments, rest = self.segments()
+        return segment_metrics(self.t0, self.element_index(), segments, rest=rest)
+
     def summary(self) -> dict:
         """The result row of ``whipple-rl evaluate`` (without the path kind and policy label)."""
         return {"speed": self.speed, "mean_distance": self.mean_distance, "max_distance": self.max_distance,
