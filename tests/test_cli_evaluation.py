@@ -76,6 +76,11 @@ def test_evaluate_in_a_process_pool_on_the_benchmark(tiny_policy, tmp_path, caps
     assert [r["speed"] for r in rows] == [3.0, 5.0]
     assert all(r["failed"] and r["failure_reason"] in ("roll", "distance") for r in rows)
     _png(out / "T_over_speed_benchmark.png")
+    _png(out / "segments_tiny_benchmark.png")
+    for r in rows:   # it fell on the first straight or the lane change: later segments are never reached
+        seg = r["segments"]
+        assert list(seg)[-1] == "other" and seg["full_circle"]["mean_distance"] is None
+        assert sum(x["time_share"] for x in seg.values()) == pytest.approx(1.0)
     captured = capsys.readouterr()
     assert "tiny" in captured.out and "2 rides" in captured.err
 
@@ -160,8 +165,10 @@ def test_demo_falls_back_to_lqr(tmp_path, capsys, monkeypatch):
     record = json.loads((out / "demo.json").read_text())
     assert record["policy"] == "lqr" and len(record["results"]) == 1
     assert record["results"][0]["steps"] == 300 or record["results"][0]["failed"]
-    for name in ("distances_over_speed.png", "ride_over_arclength_6.png", "trajectory_6.png"):
+    for name in ("distances_over_speed.png", "ride_over_arclength_6.png", "trajectory_6.png",
+                 "distance_by_segment_6.png"):
         _png(out / name)
+    assert record["results"][0]["segments"]["lane_change"]["mean_distance"] >= 0   # 15 s at 6 m/s: past it
 
 
 def test_demo_without_lqr_uses_a_hand_written_policy(monkeypatch):

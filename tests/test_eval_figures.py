@@ -4,8 +4,8 @@ import json
 import numpy as np
 import pytest
 
-from whipple_rl.evaluation.figures import (plot_distances_over_speed, plot_T_over_speed, plot_training,
-                                           read_training_log)
+from whipple_rl.evaluation.figures import (plot_distances_over_speed, plot_segments_over_speed, plot_T_over_speed,
+                                           plot_training, read_training_log)
 
 
 def _rows():
@@ -24,6 +24,19 @@ def test_sweep_figures(tmp_path):
     p3 = plot_distances_over_speed(_rows(), tmp_path / "d.png", policy="b")
     for p in (p1, p2, p3):
         assert p.is_file() and p.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_segments_over_speed(tmp_path):
+    rows = _rows()
+    for r in rows:
+        r["segments"] = {"slalom": {"mean_distance": 0.02 * r["speed"]},
+                         "other": {"mean_distance": None if r["failed"] else 0.01}}   # None: not reached (JSON)
+    p = plot_segments_over_speed(rows, tmp_path / "seg.png", policy="b")
+    assert p.is_file() and p.read_bytes()[:4] == b"\x89PNG"
+    with pytest.raises(ValueError, match="per-segment"):
+        plot_segments_over_speed(_rows(), tmp_path / "none.png")        # rows without segments
+    with pytest.raises(ValueError, match="'c'"):
+        plot_segments_over_speed(rows, tmp_path / "none.png", policy="c")
 
 
 def test_training_log_from_summary(tmp_path):

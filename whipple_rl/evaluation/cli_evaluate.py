@@ -88,7 +88,7 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
 
 
 def write_sweep_figures(rows, out, labels, paths, by_settings=None, agents=None):
-    from whipple_rl.evaluation.figures import plot_distances_over_speed, plot_T_over_speed
+    from whipple_rl.evaluation.figures import plot_distances_over_speed, plot_segments_over_speed, plot_T_over_speed
 
     written = []
     for kind in paths:
@@ -105,6 +105,9 @@ def write_sweep_figures(rows, out, labels, paths, by_settings=None, agents=None)
         for label in labels:
             written.append(plot_distances_over_speed(rows, out / f"distances_{safe_name(label)}_{kind}.png",
                                                      policy=label, path_kind=kind))
+            if kind == "benchmark" and any(r["policy"] == label and r.get("segments") for r in rows):
+                written.append(plot_segments_over_speed(rows, out / f"segments_{safe_name(label)}_benchmark.png",
+                                                        policy=label))
     return written
 
 

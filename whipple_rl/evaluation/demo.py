@@ -52,7 +52,8 @@ def demo(policy="pretrained", speeds=DEMO_SPEEDS, out="whipple-rl-demo", workers
     """Ride, print the table, write figures and ``demo.json``; returns the record."""
     from pathlib import Path
 
-    from whipple_rl.evaluation.figures import plot_distances_over_speed, plot_ride_over_arclength, plot_trajectory
+    from whipple_rl.evaluation.figures import (plot_distance_by_segment, plot_distances_over_speed,
+                                               plot_ride_over_arclength, plot_trajectory)
     from whipple_rl.evaluation.metrics import parse_speeds
     from whipple_rl.evaluation.sweeps import rows_without_results, sweep
 
@@ -81,6 +82,7 @@ def demo(policy="pretrained", speeds=DEMO_SPEEDS, out="whipple-rl-demo", workers
         tag = f"{res.speed:g}".replace(".", "_")
         figures.append(plot_ride_over_arclength(res, out / f"ride_over_arclength_{tag}.png"))
         figures.append(plot_trajectory(res, out / f"trajectory_{tag}.png"))
+        figures.append(plot_distance_by_segment(res, out / f"distance_by_segment_{tag}.png"))
     record = {"policy": label, "notices": notices, "results": clean, "wall_time_s": round(wall, 2),
               "figures": [str(f) for f in figures]}
     write_json(record, out / "demo.json")

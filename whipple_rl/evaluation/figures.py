@@ -117,6 +117,40 @@ def plot_distances_over_speed(rows: Iterable[Mapping], out: str | Path, policy: 
     return _save(fig, out)
 
 
+def plot_segments_over_speed(rows: Iterable[Mapping], out: str | Path, policy: str | None = None,
+                             title: str | None = None) -> Path:
+    """Mean distance (m) per benchmark-path segment over speed (m/s) for one policy: the ``"segments"``
+    of its benchmark rows (``sweeps.run_job``), with the whole lap's mean as a dashed black line;
+    failed rides are marked x on the lap's line. ``ValueError`` when no row has segments."""
+    plt = _plt()
+    rows = [r for r in rows if r.get("path") == "benchmark" and r.get("segments")
+            and (policy is None or r["policy"] == policy)]
+    if not rows:
+        raise ValueError("no benchmark rows with per-segment distances" + (f" for policy {policy!r}" if policy else ""))
+    if policy is None:
+        policy = str(rows[0]["policy"])
+        rows = [r for r in rows if r["policy"] == policy]
+    rows = sorted(rows, key=lambda r: float(r["speed"]))
+    v = np.array([float(r["speed"]) for r in rows])
+    names = list(dict.fromkeys(name for r in rows for name in r["segments"]))
+    fig, ax = plt.subplots(figsize=(8, 4.8))
+    for j, name in enumerate(names):
+        y = [r["segments"].get(name, {}).get("mean_distance") for r in rows]
+        y = np.array([np.nan if val is None else float(val) for val in y])
+        ax.plot(v, y, "o-", ms=3, color=f"C{(j + 1) % 10}", label=name)
+    lap = np.array([float(r["mean_distance"]) for r in rows])
+    ax.plot(v, lap, "--", color="k", lw=1.5, label="whole lap")
+    failed = np.array([bool(r["failed"]) for r in rows])
+    if failed.any():
+        ax.plot(v[failed], lap[failed], "x", color="k", ms=9, mew=2, label="failed")
+    ax.set_xlabel("forward speed v (m/s)")
+    ax.set_ylabel("mean distance t0 (m)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2, loc="upper left")
+    ax.set_title(title or f"{_short(policy)}: mean distance per segment of the benchmark path")
+    return _save(fig, out)
+
+
 def plot_ride_over_arclength(result, out: str | Path, s_max: float = 200.0, title: str | None = None) -> Path:
     """Roll and steer angle (deg) of one ride and the negated path curvature (1/m) over arc length s (m)."""
     plt = _plt()

@@ -75,6 +75,9 @@ def _policy_for(job: RideJob):
 def run_job(job: RideJob, speed_index: int = 0, on_steps=None) -> dict:
     """Ride one job; returns its result row (with ``"result"``: the RideResult when ``keep_result``).
 
+    A benchmark row also has ``"segments"``: segment name -> its mean and max distance (m; NaN when
+    the ride ended before it), time share and distance share (``RideResult.segment_metrics``).
+
     on_steps: progress callback, see :func:`~whipple_rl.evaluation.rides.ride`.
     """
     from whipple_rl.evaluation.rides import ride
@@ -96,6 +99,10 @@ def run_job(job: RideJob, speed_index: int = 0, on_steps=None) -> dict:
            "completed": result.completed, "wall_time_s": result.wall_time_s, "settings": result.settings}
     if job.path == "random":
         row.update(path_seed=job.seed, path_index=speed_index, repeat=job.repeat)
+    else:   # where on the benchmark path the distance comes from (RideResult.segment_metrics)
+        row["segments"] = {m.segment: {"mean_distance": m.mean_distance, "max_distance": m.max_distance,
+                                       "time_share": m.time_share, "distance_share": m.distance_share}
+                           for m in result.segment_metrics()}
     if job.keep_result:
         row["result"] = result
     return row
