@@ -139,6 +139,22 @@ from whipple_rl.paths import benchmark_path
 bench = ride(policy, benchmark_path(), speed=4.0, until_s=60.0 if SHORT else None)
 print(f"benchmark, 4 m/s: mean distance {bench.mean_distance:.3f} m, max {bench.max_distance:.3f} m")
 plot_trajectory(bench, OUT / "benchmark_trajectory.png")
+
+# %% [markdown]
+# Where does the distance come from? `segment_metrics` splits the ride by the path's named segments
+# (slalom, corners, full circle, ...; the straights are `other`): mean and max distance per segment
+# and each segment's share of the ride's time and of its summed distance. On a path of your own the
+# rows are the element kinds; pass `segments={"name": (element indices), ...}` for your own grouping.
+
+# %%
+from whipple_rl.evaluation.figures import plot_distance_by_segment
+
+for row in bench.segment_metrics():
+    if row.samples:
+        print(f"{row.segment:18s} {100 * row.time_share:5.1f} % of the time, mean {row.mean_distance:.3f} m, "
+              f"max {row.max_distance:.3f} m, {100 * row.distance_share:5.1f} % of the summed distance")
+plot_distance_by_segment(bench, OUT / "benchmark_by_segment.png")
+print([(row.segment, row.samples) for row in r1.segment_metrics()])   # own path: per element kind
 print("figures in", OUT)
 
 # %% [markdown]
