@@ -15,7 +15,9 @@ per second of both workers; ``parallel_speedup`` = parallel / single (target >= 
 full run only: ``env_training_keys_steps_per_s`` and ``parallel_env_training_keys_steps_per_s`` with
 ``keys=TRAINING_KEYS``, ``parallel_env_steps_per_s_blocking_workers`` with ``worker_spin_s=0``
 (workers block on their pipe at once), ``parallel_env_steps_per_s_spinning`` for TorchRL's stock
-ParallelEnv.
+ParallelEnv. Both runs: ``independent_env_steps_per_s``: two processes that each step their own env at the
+same time with nothing between them, the ceiling of any 2-worker ParallelEnv on this machine
+(``independent_speedup`` = that / single: below 2 where the two processes slow each other down).
 Every rate is its fastest chunk's (the machine may be shared; the bicycle section does the same).
 """
 from __future__ import annotations
@@ -167,6 +169,67 @@ def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = 
         penv.close()
 
 
+def _independent_worker(conn, settings: str, seed: int, per: int, chunks: int, keys) -> None:
+    """One process of ``measure_independent``: build and warm up an env, then step it ``chunks``
+    times ``per`` steps, each chunk started on the parent's word; send the chunks' seconds back."""
+    torch.set_num_threads(1)
+    from .factory import make_env
+
+    env = make_env(settings, seed=seed, speed=BENCH_SPEED, keys=keys)
+    try:
+        stepper = _Stepper(env)
+        stepper.run(max(1, per // 2))
+        conn.send("ready")
+        times = []
+        for _ in range(chunks):
+            conn.recv()                     # "go": every process starts the chunk together
+            times.append(stepper.run(per))
+            conn.send("done")
+        conn.send(times)
+    finally:
+        env.close()
+        conn.close()
+
+
+def measure_independent(n_steps: int = 1000, num_processes: int = 2, settings: str = "prop", seed: int = 0,
+                        keys=None, chunks: int = 10) -> float:
+    """Total steps per second of ``num_processes`` processes that each step their own transformed env
+    at the same time, with nothing between them (no pipes per step, no parent work, no lock-step):
+    the most any ParallelEnv of that many workers could reach on this machine. Per chunk, the
+    processes start together and the chunk's rate is all their steps over the slowest one's time;
+    the fastest chunk counts (as everywhere in this section)."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    per = max(1, n_steps // chunks)
+    pipes, procs = [], []
+    try:
+        for i in range(num_processes):
+            parent, child = ctx.Pipe()
+            proc = ctx.Process(target=_independent_worker, args=(child, settings, seed + i, per, chunks, keys),
+                               daemon=True)
+            proc.start()
+            child.close()
+            pipes.append(parent)
+            procs.append(proc)
+        for conn in pipes:
+            if conn.recv() != "ready":
+                raise RuntimeError("a benchmark process did not start")
+        for _ in range(chunks):
+            for conn in pipes:
+                conn.send("go")
+            for conn in pipes:
+                conn.recv()
+        times = [conn.recv() for conn in pipes]
+    finally:
+        for proc in procs:
+            proc.join(timeout=30)
+            if proc.is_alive():
+                proc.kill()
+    slowest = [max(t[c] for t in times) for c in range(chunks)]
+    return num_processes * per / min(slowest)
+
+
 def run(quick: bool = False, context: Optional[dict] = None) -> dict:
     """The envs section: env_steps_per_s, parallel_env_steps_per_s and their ratios."""
     from .factory import TRAINING_KEYS
@@ -186,4 +249,7 @@ def run(quick: bool = False, context: Optional[dict] = None) -> dict:
         out["parallel_env_training_keys_steps_per_s"] = measure_parallel(n, keys=TRAINING_KEYS, chunks=15)
         out["parallel_env_steps_per_s_blocking_workers"] = measure_parallel(n, chunks=15, worker_spin_s=0.0)
         out["parallel_env_steps_per_s_spinning"] = measure_parallel(n, polite=False, chunks=15)
+    independent = measure_independent(n, chunks=3 if quick else 15)
+    out["independent_env_steps_per_s"] = independent
+    out["independent_speedup"] = independent / single
     return out
