@@ -177,10 +177,10 @@ def plot_ride_over_arclength(result, out: str | Path, s_max: float = 200.0, titl
 
 def plot_distance_by_segment(result, out: str | Path, title: str | None = None) -> Path:
     """Where a ride's distance comes from: t0 = d(P, P_P0) (m) over the arc length s of P_P0 (m) with
-    the path's segments shaded (``RideResult.segments``), and per segment its mean (bar) and max (dot)
+    the path's segments shaded (``RideResult.default_segments``), and per segment its mean (bar) and max (dot)
     distance, labelled with its share of the ride's summed distance."""
     plt = _plt()
-    segments, rest = result.segments()
+    segments, rest = result.default_segments()
     rows = result.segment_metrics(segments, rest=rest)
     path = result.path
     starts = np.asarray(path.element_starts, dtype=float)

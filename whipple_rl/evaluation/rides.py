@@ -89,7 +89,7 @@ class RideResult:
             raise ValueError("this result carries no path")
         return np.array([self.path.element_at(float(s))[0] for s in self.s], dtype=np.int64)
 
-    def segments(self) -> tuple[dict, str | None]:
+    def default_segments(self) -> tuple[dict, str | None]:
         """(name -> element indices, name of the rest row or None): the default segmentation of
         ``segment_metrics``: ``BENCHMARK_SEGMENTS`` and ``"other"`` (the straights) on the benchmark
         path, else one segment per element kind (``"line"``, ``"arc"``, ``"lane_change"``), no rest."""
@@ -109,12 +109,12 @@ class RideResult:
         """Mean and max distance per segment of the path (``metrics.segment_metrics`` rows).
 
         ``segments``: name -> element indices (``rest`` names the row of the other samples); default:
-        :meth:`segments`.
+        :meth:`default_segments`.
         """
         from whipple_rl.evaluation.metrics import segment_metrics
 
         if segments is None:
-            segments, rest = self.segments()
+            segments, rest = self.default_segments()
         return segment_metrics(self.t0, self.element_index(), segments, rest=rest)
 
     def summary(self) -> dict:
