@@ -179,3 +179,18 @@ def test_first_ctrl_c_to_the_process_group_stops_a_multiasync_run(tmp_path):
     assert summary["status"] == "interrupted" and summary["steps"] > 0
     assert load_checkpoint(out)["counters"]["steps"] == summary["steps"]
     assert "Ctrl-C: stopping" in text
+
+
+def test_status_lines_without_progress_bar(tmp_path, capsys):
+    """With the bar off, a status line per log point (status_every_s=0); none with status_every_s=None."""
+    import re
+
+    res = train(standin_config(tmp_path / "a", total_steps=1500, export=False, status_every_s=0.0))
+    assert res.status == "done"
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("step ")]
+    steps = [int(re.match(r"step ([\d,]+)/1,500", ln).group(1).replace(",", "")) for ln in lines]
+    assert steps == [500, 1000, 1500]                   # log_every=500, batches of 50 steps
+    assert lines[-1].startswith("step 1,500/1,500 (100 %)") and "about 0:00:00 left" in lines[-1]
+    assert all("part " in ln and "steps/s" in ln and "run time" in ln and "left" in ln for ln in lines)
+    train(standin_config(tmp_path / "b", total_steps=1000, export=False, status_every_s=None))
+    assert not [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("step ")]

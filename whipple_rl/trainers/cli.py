@@ -41,7 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override the preset's initial entropy coefficient")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
     parser.add_argument("--workers", type=int, default=None, help="override the preset's env workers")
-    parser.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no tqdm progress bar; a one-line status on stdout about once a minute instead")
     # test seam: train on the tiny stand-in env of whipple_rl.trainers.standin (tests, docs)
     parser.add_argument("--standin-env", action="store_true", help=argparse.SUPPRESS)
 

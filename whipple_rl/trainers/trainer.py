@@ -64,6 +64,8 @@ class TrainConfig:
     checkpoint_every: int = 25_000
     log_every: int = 2_000
     progress: bool = True
+    status_every_s: float | None = 60.0   # progress off: a one-line status on stdout at most this often (s;
+                                          # checked at each log point; None: never)
     # curriculum and validation (paper 4.2, 4.3)
     n_dec: int = 10_000
     n_max: int = 1200
@@ -463,6 +465,29 @@ class Trainer:
         return all(torch.isfinite(v).all() for v in self.sac.loss.state_dict().values()
                    if isinstance(v, torch.Tensor) and v.is_floating_point())
 
+    def status_line(self, vals: dict | None = None) -> str:
+        """One line on the run's state (what ``--no-progress`` prints instead of the bar): steps of the
+        total, curriculum part, rates since the last log (``vals``), last validation error (m), entropy
+        coefficient, elapsed run time and the time left at this session's mean rate."""
+        cfg, vals = self.cfg, vals or {}
+        part = f"part {self.curriculum.part}"
+        if self.curriculum.complete:
+            part += f" (curriculum complete at {self.curriculum.state.steps_to_end:,})"
+        items = [f"step {self.steps:,}/{cfg.total_steps:,} ({100.0 * self.steps / max(1, cfg.total_steps):.0f} %)", part]
+        if "env_steps_per_s" in vals:
+            items.append(f"{vals['env_steps_per_s']:.0f} steps/s, {vals['updates_per_s']:.0f} updates/s")
+        items.append("last validation " + ("-" if self._last_val is None else f"{self._last_val:.4f} m"))
+        if "alpha" in vals:
+            items.append(f"alpha {vals['alpha']:.3g}")
+        elapsed = self.wall_seconds()
+        session = time.perf_counter() - self._t_start
+        left = ""
+        if self._session_steps > 0 and session > 0:
+            rest = max(0, cfg.total_steps - self.steps) * session / self._session_steps
+            left = f", about {_hms(rest)} left"
+        items.append(f"{_hms(elapsed)} run time{left}")
+        return ", ".join(items)
+
     def wall_seconds(self) -> float:
         return self.wall_before + (time.perf_counter() - self._t_start)
 
@@ -651,6 +676,7 @@ class Trainer:
         next_ckpt = (self.steps // cfg.checkpoint_every + 1) * cfg.checkpoint_every
         next_log = self.steps + cfg.log_every
         last_log_t, last_log_steps, last_log_updates = time.perf_counter(), self.steps, self.updates
+        last_status_t = last_log_t
         bar = tqdm(total=cfg.total_steps, initial=self.steps, disable=not cfg.progress, unit="step",
                    dynamic_ncols=True, mininterval=1.0, desc=f"{cfg.settings} s{cfg.seed}")
         status, code = "done", EXIT_OK
@@ -711,6 +737,10 @@ class Trainer:
                     bar.set_postfix(part=self.curriculum.part, val_e=self._last_val,
                                     sps=round(vals["env_steps_per_s"]), ups=round(vals["updates_per_s"]),
                                     refresh=False)
+                    if (not cfg.progress and cfg.status_every_s is not None
+                            and now - last_status_t >= cfg.status_every_s):
+                        print(self.status_line(vals), flush=True)
+                        last_status_t = now
                 if self.steps >= next_ckpt:
                     self.save_checkpoint()
                     next_ckpt = (self.steps // cfg.checkpoint_every + 1) * cfg.checkpoint_every
@@ -752,6 +782,12 @@ class Trainer:
             export_policy(module, self.cfg.settings, self.out / "policy.pt", meta)
         except Exception as exc:  # export problems must not lose the run
             print(f"warning: export of policy.pt failed: {exc}")
+
+
+def _hms(seconds: float) -> str:
+    """``3725.0`` -> ``"1:02:05"``."""
+    seconds = int(round(max(0.0, float(seconds))))
+    return f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
 
 
 def train(cfg: TrainConfig, callbacks: list[Callable[[Trainer], None]] | None = None) -> TrainResult:
