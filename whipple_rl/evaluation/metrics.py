@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Iterable, Mapping, Sequence
 
 import numpy as np
@@ -49,9 +49,7 @@ class SegmentMetrics:
     distance_share: float
 
     def as_dict(self) -> dict:
-        return {"segment": self.segment, "samples": self.samples, "time_share": self.time_share,
-                "mean_distance": self.mean_distance, "max_distance": self.max_distance,
-                "distance_share": self.distance_share}
+        return asdict(self)
 
 
 def segment_metrics(distances: Sequence[float] | np.ndarray, element_index: Sequence[int] | np.ndarray,

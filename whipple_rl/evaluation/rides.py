@@ -87,7 +87,7 @@ class RideResult:
         """(n,) index of the path element holding P_P0 at each sample (needs ``path``)."""
         if self.path is None:
             raise ValueError("this result carries no path")
-        return np.array([self.path.element_at(float(s))[0] for s in self.s], dtype=np.int64)
+        return self.path._split(self.s)[1].astype(np.int64)   # Path.element_at, vectorised
 
     def default_segments(self) -> tuple[dict, str | None]:
         """(name -> element indices, name of the rest row or None): the default segmentation of
