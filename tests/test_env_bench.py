@@ -1,4 +1,6 @@
 """The envs section of `whipple-rl bench` runs and reports its numbers (quick mode)."""
+import pytest
+
 from whipple_rl.envs import bench
 
 
@@ -13,11 +15,17 @@ def test_bench_quick_reports_rates_and_ratios():
     assert all(isinstance(v, float) for v in out.values())
 
 
-def test_independent_processes_count_every_step_once():
-    """Two processes, 2 chunks of 20 steps each, one process: rates in the range two cores allow
-    (a step counted twice, or a chunk's time taken from the faster process only, shows up here)."""
-    single = bench.measure_env(40, chunks=2)
-    one = bench.measure_independent(40, num_processes=1, chunks=2)
-    two = bench.measure_independent(40, num_processes=2, chunks=2)
-    assert 0.4 * single < one < 2.0 * single
-    assert 0.4 * single < two < 2.5 * single
+def test_independent_rate_counts_every_step_once_over_the_slowest_process():
+    """Per chunk, all processes' steps over the slowest one's time; the fastest chunk counts
+    (a step counted twice, or a chunk's time taken from the faster process, changes the number)."""
+    times = [[1.0, 0.5], [0.8, 2.0]]            # process 0 and 1, chunks 0 and 1
+    assert bench.independent_rate(times, per=10) == pytest.approx(2 * 10 / 1.0)
+    assert bench.independent_rate([[0.5, 0.25]], per=10) == pytest.approx(40.0)
+    with pytest.raises(ValueError):
+        bench.independent_rate([[1.0], [1.0, 2.0]], per=10)
+
+
+def test_independent_processes_run_and_report_a_rate():
+    """The forked processes start, step and report (no timing bound: machines are noisy)."""
+    for n in (1, 2):
+        assert bench.measure_independent(20, num_processes=n, chunks=2) > 0

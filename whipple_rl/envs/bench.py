@@ -226,8 +226,17 @@ def measure_independent(n_steps: int = 1000, num_processes: int = 2, settings: s
             proc.join(timeout=30)
             if proc.is_alive():
                 proc.kill()
-    slowest = [max(t[c] for t in times) for c in range(chunks)]
-    return num_processes * per / min(slowest)
+    return independent_rate(times, per)
+
+
+def independent_rate(times, per: int) -> float:
+    """Steps per second of processes that ran ``per`` steps per chunk at once: ``times[p][c]`` is
+    process p's seconds for chunk c. A chunk's rate is all processes' steps over its slowest
+    process's time; the fastest chunk counts."""
+    if not times or not times[0] or any(len(t) != len(times[0]) for t in times):
+        raise ValueError("times must be one equally long list of chunk seconds per process")
+    slowest = [max(t[c] for t in times) for c in range(len(times[0]))]
+    return len(times) * per / min(slowest)
 
 
 def run(quick: bool = False, context: Optional[dict] = None) -> dict:
