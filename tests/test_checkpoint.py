@@ -38,7 +38,8 @@ def test_resume_continues_counters(run_dir, tmp_path):
     out = tmp_path / "r"
     shutil.copytree(run_dir, out)
     before = load_checkpoint(out)
-    res = train(standin_config(out, total_steps=1500, resume=True, export=False))
+    with pytest.warns(RuntimeWarning, match="empty replay buffer"):
+        res = train(standin_config(out, total_steps=1500, resume=True, export=False))
     after = load_checkpoint(out)
     assert res.status == "done"
     assert before["counters"]["steps"] == 1000 and after["counters"]["steps"] == 1500
@@ -119,3 +120,21 @@ def test_load_deterministic_actor(run_dir):
     # deterministic: tanh of the loc, scaled
     loc, _ = module.net(obs)
     torch.testing.assert_close(a, math.radians(70.0) * torch.tanh(loc))
+
+
+def test_resume_with_saved_buffer_keeps_the_transitions(tmp_path):
+    """--save-buffer: the checkpoint holds the replay buffer, a resume starts from it (no warning),
+    and the first logged buffer size after the resume counts the old transitions too."""
+    import csv
+    import warnings
+
+    out = tmp_path / "buf"
+    train(standin_config(out, total_steps=1000, save_buffer=True, export=False))
+    assert (out / "buffer").is_dir()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        train(standin_config(out, total_steps=1500, resume=True, save_buffer=True, export=False))
+    assert not [w for w in caught if "empty replay buffer" in str(w.message)]
+    rows = [(int(float(s)), float(v)) for s, v in csv.reader(open(next(out.rglob("buffer_size.csv"))))]
+    first_after = min((r for r in rows if r[0] > 1000), key=lambda r: r[0])
+    assert first_after[1] > 1000

@@ -17,9 +17,11 @@ import math
 import os
 import queue
 import random
+import shutil
 import signal
 import threading
 import time
+import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -404,7 +406,12 @@ class Trainer:
 
         p = self.preset
         if self.cfg.save_buffer:
-            storage = LazyMemmapStorage(p.buffer_size, scratch_dir=str(self.out / ".buffer-scratch"))
+            # the memmap files the buffer works in; the checkpointed buffer is OUT/buffer (loaded on
+            # resume), so files left here by an earlier start are stale (and memmap refuses to reuse them)
+            scratch = self.out / ".buffer-scratch"
+            if scratch.exists():
+                shutil.rmtree(scratch)
+            storage = LazyMemmapStorage(p.buffer_size, scratch_dir=str(scratch))
         else:
             storage = LazyTensorStorage(p.buffer_size)
         return ReplayBuffer(storage=storage, sampler=RandomSampler(), batch_size=p.batch_size)
@@ -451,6 +458,11 @@ class Trainer:
         buf = self.out / "buffer"
         if d.get("buffer") and buf.exists():
             self.rb.loads(buf)
+        elif self.cfg.total_steps > self.steps:
+            warnings.warn(f"resuming at step {self.steps} with an empty replay buffer (the checkpoint holds "
+                          "none: the run was not started with --save-buffer); learning goes on from fresh data "
+                          "only, which can set a long run back for a while (docs/training.md)",
+                          RuntimeWarning, stacklevel=2)
 
     def _net_state(self) -> dict:
         return {k: v.detach().clone() for k, v in self.sac.actor_net.state_dict().items()}
