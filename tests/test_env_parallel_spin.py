@@ -36,8 +36,8 @@ def test_spinning_poll_semantics():
     poll = par._spinning_poll(0.005)
     a, b = multiprocessing.Pipe()
     try:
-        t0 = time.perf_counter()
-        assert poll(a, 0) is False and time.perf_counter() - t0 < 0.004      # poll(0) never spins
+        t0 = time.perf_counter()                                              # poll(0) never spins:
+        assert par._spinning_poll(0.5)(a, 0) is False and time.perf_counter() - t0 < 0.25  # far below 0.5 s
         t0 = time.perf_counter()
         assert poll(a, 0.02) is False                                         # spins, then blocks the rest
         assert time.perf_counter() - t0 >= 0.02
