@@ -135,6 +135,11 @@ def test_resume_with_saved_buffer_keeps_the_transitions(tmp_path):
         warnings.simplefilter("always")
         train(standin_config(out, total_steps=1500, resume=True, save_buffer=True, export=False))
     assert not [w for w in caught if "empty replay buffer" in str(w.message)]
+    import shutil
+
+    shutil.rmtree(out / "buffer")
+    with pytest.warns(RuntimeWarning, match="buffer folder .* is missing"):
+        train(standin_config(out, total_steps=1600, resume=True, save_buffer=True, export=False))
     rows = [(int(float(s)), float(v)) for s, v in csv.reader(open(next(out.rglob("buffer_size.csv"))))]
     first_after = min((r for r in rows if r[0] > 1000), key=lambda r: r[0])
     assert first_after[1] > 1000

@@ -459,9 +459,10 @@ class Trainer:
         if d.get("buffer") and buf.exists():
             self.rb.loads(buf)
         elif self.cfg.total_steps > self.steps:
-            warnings.warn(f"resuming at step {self.steps} with an empty replay buffer (the checkpoint holds "
-                          "none: the run was not started with --save-buffer); learning goes on from fresh data "
-                          "only, which can set a long run back for a while (docs/training.md)",
+            why = (f"its buffer folder {buf} is missing" if d.get("buffer") else
+                   "the checkpoint holds none: the run was not started with --save-buffer")
+            warnings.warn(f"resuming at step {self.steps} with an empty replay buffer ({why}); learning goes "
+                          "on from fresh data only, which can set a long run back for a while (docs/training.md)",
                           RuntimeWarning, stacklevel=2)
 
     def _net_state(self) -> dict:
