@@ -81,6 +81,43 @@ def test_curriculum_runs_through_trainer(tmp_path, monkeypatch):
     assert snap["steps"] == meta["steps"] == after[-1]
 
 
+def test_validation_gap_after_curriculum(tmp_path, monkeypatch):
+    """min_gap_complete spaces the validations once the curriculum is complete (the curriculum
+    itself keeps min_gap); it is recorded in the summary and refused when negative."""
+    seen = []
+
+    def fake_validate(self):
+        seen.append((self.steps, self.curriculum.complete))
+        return [0.0] * 10
+
+    monkeypatch.setattr(Trainer, "validate", fake_validate)
+    cfg = standin_config(tmp_path, total_steps=6000, env_kwargs={"max_steps": 200, "eta_y": 1e9},
+                         n_max=100, min_gap=200, min_gap_complete=1000, n_dec=500, export=False)
+    s = train(cfg).summary
+    assert s["curriculum_complete"] and s["validation_gap_after_curriculum"] == 1000
+    end = s["steps_to_curriculum_end"]
+    before = [st for st, _ in seen if st <= end]
+    after = [st for st, _ in seen if st > end]
+    assert len(before) >= 4 and len(after) >= 2
+    assert all(b - a >= 1000 for a, b in zip([end] + after, after))
+    assert min(b - a for a, b in zip(before, before[1:])) < 1000   # before the end: min_gap only
+    with pytest.raises(ValueError, match="min_gap_complete"):
+        Trainer(standin_config(tmp_path / "bad", total_steps=10, min_gap_complete=-1))._setup()
+
+
+def test_cli_validation_gap_after_curriculum(tmp_path):
+    from whipple_rl.cli import main
+
+    out = tmp_path / "cli"
+    assert main(["train", "--standin-env", "--total-steps", "300", "--out", str(out), "--workers", "1",
+                 "--no-progress", "--validation-gap-after-curriculum", "20000"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["validation_gap_after_curriculum"] == 20000
+    assert "--validation-gap-after-curriculum 20000" in s["command"]
+    assert main(["train", "--standin-env", "--total-steps", "10", "--out", str(tmp_path / "x"),
+                 "--validation-gap-after-curriculum", "-5"]) == 2
+
+
 def test_real_validation_rides(tmp_path):
     """validate() rides val_rides fresh resets and scores them with ride_error."""
     cfg = standin_config(tmp_path, total_steps=0, val_rides=4, val_ride_steps=40, val_early_stop=False,

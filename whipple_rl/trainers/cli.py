@@ -39,6 +39,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "to fine-tune a trained actor")
     parser.add_argument("--alpha-init", type=float, default=None,
                         help="override the preset's initial entropy coefficient")
+    parser.add_argument("--validation-gap-after-curriculum", type=int, default=None, metavar="STEPS",
+                        help="least learning steps between two validations once the curriculum is complete "
+                             "(default: the same as before, 4000); a larger gap spends less of the run on "
+                             "validations, which then only pick the --keep-validated snapshots")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
     parser.add_argument("--workers", type=int, default=None, help="override the preset's env workers")
     parser.add_argument("--no-progress", action="store_true",
@@ -63,6 +67,9 @@ def config_from_args(args: argparse.Namespace):
         preset = preset.with_(**changes)  # ValueError for values <= 0
     if args.critic_warmup < 0:
         raise ValueError(f"--critic-warmup must be >= 0, got {args.critic_warmup}")
+    gap = getattr(args, "validation_gap_after_curriculum", None)
+    if gap is not None and gap < 0:
+        raise ValueError(f"--validation-gap-after-curriculum must be >= 0, got {gap}")
     if args.total_steps < 0:
         raise ValueError(f"--total-steps must be >= 0, got {args.total_steps}")
     extra = {}
@@ -75,7 +82,7 @@ def config_from_args(args: argparse.Namespace):
                        checkpoint_every=args.checkpoint_every, progress=not args.no_progress,
                        keep_validated=args.keep_validated, mirror_augment=args.mirror_augment,
                        init_actor=args.init_actor, start_part=args.start_part, critic_warmup=args.critic_warmup,
-                       actor_lr=args.actor_lr,
+                       actor_lr=args.actor_lr, min_gap_complete=gap,
                        command=_command_line(args), **extra)
 
 
@@ -105,6 +112,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--actor-lr", repr(args.actor_lr)]
     if args.alpha_init is not None:
         parts += ["--alpha-init", repr(args.alpha_init)]
+    if getattr(args, "validation_gap_after_curriculum", None) is not None:
+        parts += ["--validation-gap-after-curriculum", str(args.validation_gap_after_curriculum)]
     if args.checkpoint_every != 25_000:
         parts += ["--checkpoint-every", str(args.checkpoint_every)]
     if args.workers is not None:

@@ -72,6 +72,8 @@ class TrainConfig:
     n_dec: int = 10_000
     n_max: int = 1200
     min_gap: int = 4000
+    min_gap_complete: int | None = None  # steps between validations once the curriculum is complete
+                                         # (None: min_gap); validations then only pick snapshots
     val_rides: int = 10
     val_early_stop: bool = True        # stop a validation at its first ride with e_i > eta_e (same decision)
     val_ride_steps: int = 600          # 30 s at 0.05 s per control step
@@ -346,6 +348,10 @@ class Trainer:
             raise ValueError(f"start_part must be 1..4, got {cfg.start_part!r}")
         if cfg.critic_warmup < 0:
             raise ValueError(f"critic_warmup must be >= 0, got {cfg.critic_warmup!r}")
+        if cfg.min_gap_complete is not None and (isinstance(cfg.min_gap_complete, bool)
+                                                 or int(cfg.min_gap_complete) != cfg.min_gap_complete
+                                                 or cfg.min_gap_complete < 0):
+            raise ValueError(f"min_gap_complete must be None or an int >= 0, got {cfg.min_gap_complete!r}")
         if cfg.actor_lr is not None and not float(cfg.actor_lr) > 0:
             raise ValueError(f"actor_lr must be > 0, got {cfg.actor_lr!r}")
         self.start_info = {"init_actor": None, "start_part": int(cfg.start_part)}
@@ -540,6 +546,14 @@ class Trainer:
         self.last_checkpoint_steps = self.steps
         self.write_summary("running")
 
+    def _validation_gap(self) -> int:
+        """Least steps between two validations now: ``min_gap``, or ``min_gap_complete`` (when set)
+        once the curriculum is complete."""
+        cfg = self.cfg
+        if self.curriculum.complete and cfg.min_gap_complete is not None:
+            return int(cfg.min_gap_complete)
+        return int(cfg.min_gap)
+
     def _time_collect(self) -> float:
         return getattr(self, "_time_collect_before", 0.0) + (self.collection.wait_s if getattr(self, "collection", None) else 0.0)
 
@@ -551,6 +565,7 @@ class Trainer:
             "command": self.cfg.command, "mirror_augment": bool(self.cfg.mirror_augment),
             "start": getattr(self, "start_info", None), "critic_warmup": int(self.cfg.critic_warmup),
             "actor_lr": self.cfg.actor_lr,
+            "validation_gap": int(self.cfg.min_gap), "validation_gap_after_curriculum": self.cfg.min_gap_complete,
             "steps": self.steps, "updates": self.updates, "episodes": self.episodes,
             "curriculum_part": self.curriculum.part, "curriculum_complete": self.curriculum.complete,
             "steps_to_curriculum_end": self.curriculum.state.steps_to_end,
@@ -720,6 +735,7 @@ class Trainer:
                 if key != ranges_key:
                     ranges_key = key
                     self.collection.set_ranges(self._ranges_spec())
+                self.schedule.min_gap = self._validation_gap()
                 if self.schedule.due(self.steps, self.curriculum.widening(self.steps)):
                     self._do_validation()
                     key = self.curriculum.ranges_key(self.steps)
