@@ -184,6 +184,44 @@ def test_cli_train_and_resume(tmp_path, capsys):
                  str(tmp_path / "x")]) == 2
 
 
+def _report_sigint_disposition(conn):
+    import signal
+
+    conn.send(signal.getsignal(signal.SIGINT) == signal.SIG_IGN)
+    conn.close()
+
+
+@pytest.mark.parametrize("method", ["spawn", "fork"])
+def test_workers_start_ignoring_ctrl_c_while_the_main_process_keeps_its_handler(method):
+    """Inside _workers_ignore_ctrl_c a started process ignores SIGINT, but the main process keeps its
+    handler between the starts (a Ctrl-C during the workers' start-up must not be lost); the handler
+    is back in place after each start and Process.start is restored after the block."""
+    import multiprocessing
+    import signal
+
+    from whipple_rl.trainers import trainer as tr
+
+    ctx = multiprocessing.get_context(method)
+    seen = []
+    previous = signal.signal(signal.SIGINT, lambda *a: seen.append(1))
+    original_start = multiprocessing.process.BaseProcess.start
+    try:
+        with tr._workers_ignore_ctrl_c():
+            handler = signal.getsignal(signal.SIGINT)
+            parent, child = ctx.Pipe()
+            proc = ctx.Process(target=_report_sigint_disposition, args=(child,))
+            proc.start()
+            child.close()
+            assert signal.getsignal(signal.SIGINT) is handler and handler != signal.SIG_IGN
+            assert parent.recv() is True            # the child ignores SIGINT
+            proc.join(timeout=60)
+            signal.raise_signal(signal.SIGINT)      # reaches the handler inside the block
+        assert seen == [1]
+        assert multiprocessing.process.BaseProcess.start is original_start
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def test_first_ctrl_c_to_the_process_group_stops_a_multiasync_run(tmp_path):
     """A real SIGINT to the whole process group (what a terminal's Ctrl-C sends) while two
     MultiAsyncCollector workers run: the workers ignore it, the main process stops at its next batch,
@@ -201,10 +239,11 @@ def test_first_ctrl_c_to_the_process_group_stops_a_multiasync_run(tmp_path):
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
-        deadline = time.time() + 120
-        while time.time() < deadline and not (out / "logs" / "train").exists():
+        deadline = time.time() + 180
+        # the first log point (2000 steps) is written: the workers are up and batches flow
+        while time.time() < deadline and not any((out / "logs").rglob("env_steps_per_s.csv")):
             time.sleep(0.5)
-        time.sleep(5.0)   # the workers are up and batches flow
+        time.sleep(1.0)
         assert proc.poll() is None, proc.stdout.read().decode()
         os.killpg(proc.pid, signal.SIGINT)
         text = proc.communicate(timeout=90)[0].decode()

@@ -141,12 +141,35 @@ def _ctrl_c_requests_stop(trainer: "Trainer"):
     return _sigint(handler)
 
 
+@contextmanager
 def _workers_ignore_ctrl_c():
-    """Start worker processes with SIGINT ignored (inherited through fork and exec; Python keeps an
-    ignored SIGINT ignored), so that a Ctrl-C to the process group reaches only the main process,
-    which stops the workers itself. Without it the workers died first and the main process could sit
-    waiting for their data (one SIGINT out of four was swallowed that way)."""
-    return _sigint(signal.SIG_IGN)
+    """Worker processes started inside the block start with SIGINT ignored (inherited through fork
+    and exec; Python keeps an ignored SIGINT ignored), so that a Ctrl-C to the process group reaches
+    only the main process, which stops the workers itself. Without it the workers died first and the
+    main process could sit waiting for their data (one SIGINT out of four was swallowed that way).
+
+    SIGINT is ignored in this process only while each ``Process.start()`` runs (the fork, or fork
+    and exec), not for the whole block: the block also waits for the workers to build their envs,
+    seconds on a loaded machine, and a Ctrl-C in that wait must still reach the run's handler (it
+    was lost when the whole block ignored SIGINT)."""
+    import multiprocessing.process as mp_process
+
+    original = mp_process.BaseProcess.start
+
+    def start(process):
+        if not _in_main_thread():
+            return original(process)
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            return original(process)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+
+    mp_process.BaseProcess.start = start
+    try:
+        yield
+    finally:
+        mp_process.BaseProcess.start = original
 
 
 def _better_fallback(part: int, mean_error: float, best: dict | None) -> bool:
