@@ -67,7 +67,7 @@ def config_from_args(args: argparse.Namespace):
         preset = preset.with_(**changes)  # ValueError for values <= 0
     if args.critic_warmup < 0:
         raise ValueError(f"--critic-warmup must be >= 0, got {args.critic_warmup}")
-    gap = getattr(args, "validation_gap_after_curriculum", None)
+    gap = args.validation_gap_after_curriculum
     if gap is not None and gap < 0:
         raise ValueError(f"--validation-gap-after-curriculum must be >= 0, got {gap}")
     if args.total_steps < 0:
@@ -112,7 +112,7 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--actor-lr", repr(args.actor_lr)]
     if args.alpha_init is not None:
         parts += ["--alpha-init", repr(args.alpha_init)]
-    if getattr(args, "validation_gap_after_curriculum", None) is not None:
+    if args.validation_gap_after_curriculum is not None:
         parts += ["--validation-gap-after-curriculum", str(args.validation_gap_after_curriculum)]
     if args.checkpoint_every != 25_000:
         parts += ["--checkpoint-every", str(args.checkpoint_every)]

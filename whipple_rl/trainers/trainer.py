@@ -157,13 +157,8 @@ def _workers_ignore_ctrl_c():
     original = mp_process.BaseProcess.start
 
     def start(process):
-        if not _in_main_thread():
+        with _sigint(signal.SIG_IGN):   # no change outside the main thread (signal's rule)
             return original(process)
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-        try:
-            return original(process)
-        finally:
-            signal.signal(signal.SIGINT, previous)
 
     mp_process.BaseProcess.start = start
     try:
