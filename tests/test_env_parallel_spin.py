@@ -1,31 +1,42 @@
-"""PoliteParallelEnv's waits: workers poll their command pipe spinning (with sched_yield) before blocking."""
+"""PoliteParallelEnv: workers poll their command pipe spinning (with sched_yield) before blocking, and
+plain steps move their data with fast copies that give TorchRL's results."""
 import functools
 import multiprocessing
-import multiprocessing.connection as mpc
 import time
 
 import pytest
+import torch
 
 from whipple_rl.envs import parallel as par
 from whipple_rl.trainers.standin import StandinEnv
 
 
 class _ProbeEnv(StandinEnv):
-    def pipe_waits_spin(self) -> bool:
-        """True in a process whose Connection.poll is the spinning one."""
-        return mpc.Connection.poll is not par._blocking_poll
+    def worker_pipe(self):
+        """(spin_s, steps carried out by _InPlaceStep or None) of this process's worker pipe; None in a
+        process that is no PoliteParallelEnv worker."""
+        pipe = par._WORKER_PIPE
+        if pipe is None:
+            return None
+        return pipe.spin_s, None if pipe.fast_step is None else pipe.fast_step.count
 
 
-@pytest.mark.parametrize("spin_s, expected", [(par.WORKER_SPIN_S, True), (0.0, False)])
-def test_workers_spin_and_the_parent_does_not(spin_s, expected):
-    penv = par.PoliteParallelEnv(2, functools.partial(_ProbeEnv, n_obs=4), mp_start_method="fork",
-                                 worker_spin_s=spin_s)
+def _probe_fns(max_steps=1200):
+    return [functools.partial(_ProbeEnv, n_obs=4, seed=10 + i, max_steps=max_steps) for i in range(2)]
+
+
+@pytest.mark.parametrize("spin_s", [par.WORKER_SPIN_S, 0.0])
+def test_workers_spin_and_the_parent_does_not(spin_s):
+    penv = par.PoliteParallelEnv(2, _probe_fns(), mp_start_method="fork", worker_spin_s=spin_s)
     try:
-        penv.reset()
-        assert list(penv.pipe_waits_spin()) == [expected, expected]
-        assert mpc.Connection.poll is par._blocking_poll          # the parent's pipes are untouched
         roll = penv.rollout(20, break_when_any_done=False)
         assert roll.batch_size == (2, 20)
+        before = list(penv.worker_pipe())
+        _ride(penv, 20)
+        after = list(penv.worker_pipe())
+        assert [s for s, _ in after] == [spin_s, spin_s]
+        assert [a[1] - b[1] for a, b in zip(after, before)] == [20, 20]   # every step carried out fast
+        assert par._WORKER_PIPE is None                                  # the parent's pipes are untouched
     finally:
         penv.close()
     with pytest.raises(ValueError, match="worker_spin_s"):
@@ -46,3 +57,86 @@ def test_spinning_poll_semantics():
     finally:
         a.close()
         b.close()
+
+
+def test_worker_pipe_carries_out_plain_steps_and_passes_the_rest():
+    a, b = multiprocessing.Pipe()
+    seen = []
+
+    def fast_step(msg):
+        seen.append(msg)
+        return msg == ("step_and_maybe_reset", {})
+
+    pipe = par._WorkerPipe(a, 0.0, fast_step)
+    try:
+        b.send(("step_and_maybe_reset", {}))
+        b.send(("step_and_maybe_reset", {"next_td_passthrough_keys": ["x"]}))
+        assert pipe.poll(1.0) is True                   # the plain step was taken, the other one waits
+        assert seen[0] == ("step_and_maybe_reset", {})
+        assert pipe.recv() == ("step_and_maybe_reset", {"next_td_passthrough_keys": ["x"]})
+        assert pipe.poll(0.01) is False
+        b.send(("seed", (1, False)))
+        assert pipe.recv() == ("seed", (1, False))     # recv without poll reads the pipe
+        pipe.send("back")                               # everything else is the pipe's own
+        assert b.recv() == "back"
+    finally:
+        a.close()
+        b.close()
+
+
+def _ride(penv, n, mask_at=None):
+    """step_and_maybe_reset n times with a fixed action sequence; the outputs (partial step at mask_at)."""
+    td = penv.reset()
+    out = []
+    for t in range(n):
+        td.set("action", torch.tensor([[0.02 * ((t % 7) - 3)], [-0.03 * ((t % 5) - 2)]]))
+        if t == mask_at:
+            td.set("_step", torch.tensor([True, False]))
+        step, td = penv.step_and_maybe_reset(td)
+        td.pop("_step", None)
+        out.append((step.exclude("_step"), td))
+    return out
+
+
+@pytest.mark.parametrize("start", ["fork", "spawn"])
+def test_fast_copies_give_torchrl_results(start):
+    rides = {}
+    for fast in (True, False):
+        penv = par.PoliteParallelEnv(2, _probe_fns(max_steps=5), mp_start_method=start, fast_copies=fast)
+        try:
+            rides[fast] = _ride(penv, 23, mask_at=9)
+            counts = [c for _, c in penv.worker_pipe()]
+        finally:
+            penv.close()
+        # 22 full steps, the masked one only on worker 0; TorchRL's loop does them when fast is off
+        assert counts == ([23, 22] if fast else [None, None])
+    resets = 0
+    for (s1, r1), (s0, r0) in zip(rides[True], rides[False]):
+        assert set(s1.keys(True, True)) == set(s0.keys(True, True))
+        assert set(r1.keys(True, True)) == set(r0.keys(True, True))
+        for key in s0.keys(True, True):
+            assert torch.equal(s1.get(key), s0.get(key)), key
+        for key in r0.keys(True, True):
+            assert torch.equal(r1.get(key), r0.get(key)), key
+        resets += int(s0.get(("next", "done")).sum())
+    assert resets >= 6                                  # max_steps=5: both envs reset several times
+
+
+def test_outputs_are_clones_and_the_root_shares_next_only_without_a_reset():
+    penv = par.PoliteParallelEnv(2, _probe_fns(max_steps=4), mp_start_method="fork")
+    try:
+        rides = _ride(penv, 12)
+        kept = [(s.clone(), r.clone()) for s, r in rides]
+    finally:
+        penv.close()
+    shared = reset = 0
+    for (s, r), (s_then, r_then) in zip(rides, kept):
+        assert (s == s_then).all() and (r == r_then).all()        # later steps did not overwrite them
+        same = r.get("observation").data_ptr() == s.get(("next", "observation")).data_ptr()
+        if s.get(("next", "done")).any():
+            assert not same                                          # the reset's values are the root's own
+            reset += 1
+        else:
+            assert same                                              # step_mdp's sharing, as in one env
+            shared += 1
+    assert shared >= 4 and reset >= 2

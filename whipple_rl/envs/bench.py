@@ -147,10 +147,11 @@ def measure_env_and_sim(n_steps: int = 1000, chunks: int = 10, settings: str = "
 
 
 def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = "prop", seed: int = 0,
-                     polite: bool = True, keys=None, chunks: int = 10, worker_spin_s: float | None = None) -> float:
+                     polite: bool = True, keys=None, chunks: int = 10, worker_spin_s: float | None = None,
+                     fast_copies: bool = True) -> float:
     """Total steps per second of a ParallelEnv(num_workers) of transformed envs (n_steps per worker,
-    fastest chunk); ``polite=False``: TorchRL's stock ParallelEnv; ``worker_spin_s``: the
-    ``PoliteParallelEnv`` argument (None: its default)."""
+    fastest chunk); ``polite=False``: TorchRL's stock ParallelEnv; ``worker_spin_s`` and
+    ``fast_copies``: the ``PoliteParallelEnv`` arguments (None: the default spin)."""
     from torchrl.envs import ParallelEnv
 
     from .factory import make_env
@@ -161,7 +162,8 @@ def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = 
         penv = ParallelEnv(num_workers, factory, mp_start_method="fork")
     else:
         spin = WORKER_SPIN_S if worker_spin_s is None else worker_spin_s
-        penv = PoliteParallelEnv(num_workers, factory, mp_start_method="fork", worker_spin_s=spin)
+        penv = PoliteParallelEnv(num_workers, factory, mp_start_method="fork", worker_spin_s=spin,
+                                 fast_copies=fast_copies)
     try:
         penv.set_seed(seed)
         return _best_rate(_Stepper(penv), n_steps, chunks, steps_per_call=num_workers)

@@ -2,7 +2,8 @@
 
 TorchRL 0.15's ParallelEnv (shared-memory buffers) waits for its workers by spin-polling shared
 flags, so the parent process burns a whole core while the workers simulate. On a machine with as
-many cores as workers that halves what the workers get. ``PoliteParallelEnv`` changes two waits:
+many cores as workers that halves what the workers get. ``PoliteParallelEnv`` changes two waits
+and the copies of a step:
 
 * the parent sleeps for most of the time the previous wait took, then polls the flags with
   ``os.sched_yield()`` between polls (so a worker on its core runs first) for up to
@@ -12,16 +13,27 @@ many cores as workers that halves what the workers get. ``PoliteParallelEnv`` ch
   2-core machine this was measured on (its core had gone idle); spinning workers took
   ``parallel_env_steps_per_s`` from 0.6-1.1 x to 1.2-1.3 x one env (docs/environment.md).
   ``worker_spin_s=0`` turns it off.
+* a plain ``step_and_maybe_reset`` (``fast_copies=True``, the default) writes the action into the
+  shared buffers, and each worker its output, with one ``torch._foreach_copy_`` instead of
+  ``TensorDict.update_``; the parent clones the outputs without TorchRL's per-entry checks, and when no
+  worker reset, the returned root shares the ``next`` tensors it holds (as ``step_mdp`` does in one
+  env) instead of cloning them again. The workers run TorchRL's own worker loop; only the pipe it
+  reads is ours (``_WorkerPipe``), which carries out those steps itself (``_InPlaceStep``).
 """
 from __future__ import annotations
 
 import functools
+import multiprocessing
 import multiprocessing.connection
 import os
+import threading
 import time
 from typing import Optional
 
-from torchrl.envs import ParallelEnv
+import torch
+from tensordict import TensorDict
+from torchrl.envs import EnvBase, ParallelEnv
+from torchrl.envs import batched_envs
 
 from .factory import make_env
 
@@ -57,39 +69,239 @@ def _spinning_poll(spin_s: float):
     return poll
 
 
-class _SpinningWorker:
-    """Wraps an env factory: called in a process other than the one that made the ParallelEnv (a
-    worker), it first makes that process's pipe waits spin (``_spinning_poll``). Picklable.
-    (No attribute may be called ``fn`` or ``kwargs``: TorchRL's ``CloudpickleWrapper`` copies this
-    object's ``__dict__`` onto itself and would call the inner factory directly.)"""
+class _WorkerPipe:
+    """A worker's end of the command pipe, as TorchRL's shared-memory worker loop sees it.
 
-    def __init__(self, env_factory, creator_pid: int, spin_s: float) -> None:
-        self.env_factory, self.creator_pid, self.spin_s = env_factory, int(creator_pid), float(spin_s)
+    ``poll`` waits with ``_spinning_poll(spin_s)`` (spin_s = 0: blocks at once). A plain
+    ``("step_and_maybe_reset", {})`` command is handed to ``fast_step`` as it arrives and, when that
+    carries it out (returns True), never reaches the loop; every other message waits in ``_pending``
+    for the loop's ``recv``. The rest (``send``, ``close``, ...) is the pipe's own."""
+
+    def __init__(self, conn, spin_s: float, fast_step=None) -> None:
+        self._conn, self.spin_s, self.fast_step = conn, float(spin_s), fast_step
+        self._wait = _spinning_poll(self.spin_s)
+        self._pending = None
+
+    def poll(self, timeout=0.0):
+        while self._pending is None:
+            if not self._wait(self._conn, timeout):
+                return False
+            msg = self._conn.recv()
+            if not (self.fast_step is not None and self.fast_step(msg)):
+                self._pending = msg
+        return True
+
+    def recv(self):
+        if self._pending is None:
+            return self._conn.recv()
+        msg, self._pending = self._pending, None
+        return msg
+
+    def __getattr__(self, name):
+        return getattr(self._conn, name)
+
+
+class _InPlaceStep:
+    """``step_and_maybe_reset`` carried out in a worker as TorchRL's loop does it (step the env on the
+    root buffer, write the output into the shared ``next`` and root buffers, raise the done flag), but
+    with one ``torch._foreach_copy_`` per buffer instead of ``TensorDict.update_`` (TorchRL's loop:
+    about 120 us per step on the 2-core machine, this: about 40). Declines (returns False, TorchRL's
+    loop then does it) before the env exists, for any other message, and for CUDA buffers."""
+
+    def __init__(self, shared_tensordict, signal_done, mark_root_is_next=None) -> None:
+        self.env = None
+        self.count = 0                      # steps carried out here
+        self.signal_done = signal_done
+        self.mark_root_is_next = mark_root_is_next
+        self.root = shared_tensordict.exclude("next")
+        self.next = shared_tensordict.get("next")
+        self._plans: dict = {}
+        on_cpu = []
+        shared_tensordict.apply(lambda t: on_cpu.append(t.device.type == "cpu"), filter_empty=True)
+        self.enabled = all(on_cpu)
+
+    def __call__(self, msg) -> bool:
+        if (self.env is None or not self.enabled or type(msg) is not tuple or len(msg) != 2
+                or msg[0] != "step_and_maybe_reset" or msg[1]):
+            return False
+        td, root_next = self.env.step_and_maybe_reset(self.root)
+        td_next = td.pop("next")
+        self._copy(td_next, self.next)
+        self._copy(root_next, self.root)
+        if self.mark_root_is_next is not None:
+            self.mark_root_is_next(_root_is_next(root_next, td_next))
+        self.signal_done()
+        self.count += 1
+        return True
+
+    def _copy(self, source, target) -> None:
+        """target.update_(source) for flat tensordicts of tensors, by one _foreach_copy_."""
+        values = source._tensordict if type(source) is TensorDict else None
+        if values is None:
+            target.update_(source)
+            return
+        keys = tuple(values)
+        plan = self._plans.get((id(target), keys))
+        if plan is None:
+            into = target._tensordict
+            ok = all(type(v) is torch.Tensor for v in values.values()) and all(
+                type(into.get(k)) is torch.Tensor for k in keys)
+            plan = [into[k] for k in keys] if ok else False
+            self._plans[(id(target), keys)] = plan
+        if plan is False:
+            target.update_(source)
+        else:
+            torch._foreach_copy_(plan, list(values.values()))
+
+
+def _root_is_next(root, next_td) -> bool:
+    """True when every entry of ``root`` (the next step's input) that ``next_td`` also has is the very
+    same tensor: the step did not reset, step_mdp carried the outputs over."""
+    if type(root) is not TensorDict or type(next_td) is not TensorDict:
+        return False
+    nd = next_td._tensordict
+    return all(nd.get(k, value) is value for k, value in root._tensordict.items())
+
+
+class _CapturingFactory:
+    """Calls ``env_fun`` and hands the env it made to ``step`` (an ``_InPlaceStep``)."""
+
+    def __init__(self, env_fun, step: _InPlaceStep) -> None:
+        self.env_fun, self.step = env_fun, step
 
     def __call__(self, *args, **kwargs):
-        if os.getpid() != self.creator_pid and self.spin_s > 0:
-            multiprocessing.connection.Connection.poll = _spinning_poll(self.spin_s)
-        return self.env_factory(*args, **kwargs)
+        env = self.env_fun(*args, **kwargs)
+        self.step.env = env
+        return env
+
+
+def _polite_worker(*, spin_s: float, fast_copies: bool = True, root_is_next_flags=None, child_pipe, env_fun, shared_tensordict,
+                   worker_idx=None, shm_done_flags=None, mp_event=None, **kwargs):
+    """Process target of a ``PoliteParallelEnv`` worker: TorchRL's shared-memory worker loop, run with
+    a ``_WorkerPipe`` (spinning waits; with ``fast_copies``, plain steps carried out by
+    ``_InPlaceStep``, which also sets ``root_is_next_flags[worker_idx]`` to whether its root output is
+    its ``next`` output)."""
+    global _WORKER_PIPE
+    step = None
+    if (fast_copies and shm_done_flags is not None and worker_idx is not None
+            and not kwargs.get("_non_tensor_keys")):
+
+        def signal_done():
+            shm_done_flags[worker_idx] = 1
+
+        mark = None
+        if root_is_next_flags is not None:
+
+            def mark(same: bool):
+                root_is_next_flags[worker_idx] = 1 if same else 0
+
+        step = _InPlaceStep(shared_tensordict, signal_done, mark)
+        if not isinstance(env_fun, EnvBase):
+            env_fun = _CapturingFactory(env_fun, step)
+        else:
+            step.env = env_fun
+    _WORKER_PIPE = _WorkerPipe(child_pipe, spin_s, step)
+    return _TORCHRL_WORKER(child_pipe=_WORKER_PIPE, env_fun=env_fun, shared_tensordict=shared_tensordict,
+                           worker_idx=worker_idx, shm_done_flags=shm_done_flags, mp_event=mp_event, **kwargs)
+
+
+#: in a PoliteParallelEnv worker: its _WorkerPipe (None elsewhere)
+_WORKER_PIPE: Optional[_WorkerPipe] = None
+_TORCHRL_WORKER = batched_envs._run_worker_pipe_shared_mem
+_START_LOCK = threading.Lock()
+
+
+def _clone_flat(td, exclude=(), device=None, reuse=None):
+    """A clone of a flat tensordict of tensors (``td.exclude(*exclude).clone()``) without TorchRL's
+    per-entry checks, taking the entries ``reuse`` (a dict) has from it instead of cloning them;
+    None when an entry is not a plain tensor."""
+    values = td._tensordict
+    out = {}
+    reuse = reuse or {}
+    for key, value in values.items():
+        if type(value) is not torch.Tensor:
+            return None
+        if key not in exclude:
+            out[key] = reuse[key] if key in reuse else value.clone()
+    return TensorDict._new_unsafe(source=out, batch_size=td.batch_size, device=device, nested=False)
 
 
 class PoliteParallelEnv(ParallelEnv):
     """ParallelEnv for few cores (module docstring): the parent naps 80 % of the previous wait, then
     polls with sched_yield for up to PARENT_SPIN_S, then naps POLL_SLEEP_S between polls; workers
     poll their pipe with sched_yield for up to ``worker_spin_s`` (default WORKER_SPIN_S) before
-    blocking. All other arguments as TorchRL's ``ParallelEnv``."""
+    blocking. ``fast_copies`` (default True): a plain ``step_and_maybe_reset`` moves its data
+    between the processes with ``torch._foreach_copy_`` and plain clones instead of TorchRL's
+    ``TensorDict.update_`` and ``clone`` (same results; anything else, e.g. partial steps, non-tensor
+    data or CUDA buffers, takes TorchRL's path). All other arguments as TorchRL's ``ParallelEnv``."""
 
     _last_wait_s = 0.0
 
-    def __init__(self, num_workers, create_env_fn, *args, worker_spin_s: float = WORKER_SPIN_S, **kwargs):
+    def __init__(self, num_workers, create_env_fn, *args, worker_spin_s: float = WORKER_SPIN_S,
+                 fast_copies: bool = True, **kwargs):
         if not float(worker_spin_s) >= 0.0:
             raise ValueError(f"worker_spin_s must be >= 0, got {worker_spin_s!r}")
-        if float(worker_spin_s) > 0:
-            pid = os.getpid()
-            if isinstance(create_env_fn, (list, tuple)):
-                create_env_fn = [_SpinningWorker(f, pid, worker_spin_s) for f in create_env_fn]
-            else:
-                create_env_fn = _SpinningWorker(create_env_fn, pid, worker_spin_s)
         super().__init__(num_workers, create_env_fn, *args, **kwargs)
+        self.__dict__["_worker_spin_s"] = float(worker_spin_s)
+        self.__dict__["_fast_copies"] = bool(fast_copies)
+        self.__dict__["_input_plan"] = None
+
+    def _start_workers(self) -> None:
+        # TorchRL's _start_workers looks its worker target up in its module at call time: point it at
+        # _polite_worker (a module-level function, so spawned workers can unpickle it) meanwhile.
+        flags = multiprocessing.RawArray("b", self.num_workers)
+        self.__dict__["_root_is_next_flags"] = flags
+        target = functools.partial(_polite_worker, spin_s=self._worker_spin_s, fast_copies=self._fast_copies,
+                                   root_is_next_flags=flags)
+        with _START_LOCK:
+            batched_envs._run_worker_pipe_shared_mem = target
+            try:
+                super()._start_workers()
+            finally:
+                batched_envs._run_worker_pipe_shared_mem = _TORCHRL_WORKER
+        self.__dict__["_input_plan"] = None
+
+    @torch.no_grad()
+    def step_and_maybe_reset(self, tensordict):
+        if not (self.__dict__.get("_fast_copies") and not self.is_closed and self._use_buffers
+                and type(tensordict) is TensorDict and not self._non_tensor_keys
+                and "_step" not in tensordict.keys() and "next" not in tensordict.keys()
+                and self.shared_tensordict_parent.device in (self.device, None)
+                and (self.device is None or self.device.type == "cpu")):
+            return super().step_and_maybe_reset(tensordict)
+        shared = self.shared_tensordict_parent
+        plan = self.__dict__.get("_input_plan")
+        if plan is None:
+            keys = list(self._env_input_keys)
+            plan = (keys, [shared.get(k) for k in keys])
+            self.__dict__["_input_plan"] = plan
+        keys, targets = plan
+        values = [tensordict.get(k, None) for k in keys]
+        if any(type(v) is not torch.Tensor for v in values):
+            return super().step_and_maybe_reset(tensordict)
+        torch._foreach_copy_(targets, values)
+        self._sync_m2w()
+        workers_range = range(self.num_workers)
+        same = self._root_is_next_flags
+        for i in workers_range:
+            same[i] = 0
+            self.parent_channels[i].send(("step_and_maybe_reset", {}))
+        self._wait_for_workers(workers_range)
+        device = self.device
+        next_td = _clone_flat(self._shared_tensordict_parent_next, self._get_collector_next_keys_to_exclude(),
+                              device)
+        # no worker reset: the root's observations are the next ones (as step_mdp makes them in one env)
+        reuse = next_td._tensordict if next_td is not None and all(same[i] for i in workers_range) else None
+        root = _clone_flat(self._shared_tensordict_parent_root, (), device, reuse)
+        if next_td is None:
+            next_td = self._shared_tensordict_parent_next.exclude(
+                *self._get_collector_next_keys_to_exclude()).clone()
+            next_td = next_td if device is not None else next_td.clear_device_()
+        if root is None:
+            root = self._shared_tensordict_parent_root.clone()
+            root = root if device is not None else root.clear_device_()
+        tensordict.set("next", next_td)
+        return tensordict, root
 
     def _wait_for_workers(self, workers_range):
         if not self._use_buffers:
@@ -133,7 +345,7 @@ class PoliteParallelEnv(ParallelEnv):
 
 def make_parallel_env(num_workers: int = 2, settings="prop", seed: Optional[int] = None, keys=None,
                       mp_start_method: str = "fork", worker_spin_s: float = WORKER_SPIN_S,
-                      **env_kwargs) -> PoliteParallelEnv:
+                      fast_copies: bool = True, **env_kwargs) -> PoliteParallelEnv:
     """``num_workers`` processes, each with ``make_env(settings, keys=keys, **env_kwargs)``; worker i
     is seeded ``seed + i`` when ``seed`` is given. ``set_reset_ranges`` and the other env methods are
     called on every worker (``penv.set_reset_ranges(r)``; start the env first, e.g. with a reset)."""
@@ -141,4 +353,5 @@ def make_parallel_env(num_workers: int = 2, settings="prop", seed: Optional[int]
         raise ValueError(f"num_workers must be an int >= 1, got {num_workers!r}")
     fns = [functools.partial(make_env, settings, seed=None if seed is None else seed + i, keys=keys,
                              **env_kwargs) for i in range(num_workers)]
-    return PoliteParallelEnv(num_workers, fns, mp_start_method=mp_start_method, worker_spin_s=worker_spin_s)
+    return PoliteParallelEnv(num_workers, fns, mp_start_method=mp_start_method, worker_spin_s=worker_spin_s,
+                             fast_copies=fast_copies)
