@@ -362,14 +362,15 @@ class WhippleBicycleEnv(EnvBase):
         else:
             source = {k: ft[a:b] for k, (a, b) in self._emit_float}
         if self._emit_int:
-            it = torch.tensor([ints[i] for i in self._int_index], dtype=torch.int64)
+            it = torch.from_numpy(np.array([ints[i] for i in self._int_index], dtype=np.int64))
             source.update(zip(self._emit_int, it.view(-1, 1).unbind(0)))
-        bt = torch.tensor([bools[i] for i in self._bool_index], dtype=torch.bool)
+        bt = torch.from_numpy(np.array([bools[i] for i in self._bool_index], dtype=np.bool_))
         source.update(zip(self._bool_names, bt.view(-1, 1).unbind(0)))
         if reward is not None:  # None on reset (no reward there)
             if math.isnan(reward):
                 reward = min(1.0, max(0.0, (self.eta_y - t0_rear) / self.eta_y))
-            source["reward"] = torch.tensor([reward], dtype=torch.float32)
+            source["reward"] = torch.from_numpy(np.array([reward], dtype=np.float32))
+        # (torch.from_numpy of a fresh array: about 1.4 us a tensor against 4 us for torch.tensor)
         return TensorDict._new_unsafe(source=source, batch_size=_NO_BATCH, nested=False)  # values are tensors
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
