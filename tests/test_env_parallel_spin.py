@@ -140,3 +140,32 @@ def test_outputs_are_clones_and_the_root_shares_next_only_without_a_reset():
             assert same                                              # step_mdp's sharing, as in one env
             shared += 1
     assert shared >= 4 and reset >= 2
+
+
+@pytest.mark.parametrize("compact_obs", [False, True])
+def test_a_collector_over_fast_copies_collects_what_torchrl_copies_give(compact_obs):
+    from tensordict.nn import TensorDictModule
+    from torchrl.collectors import Collector
+
+    batches = {}
+    for fast in (True, False):
+        penv = par.PoliteParallelEnv(2, _probe_fns(max_steps=6), mp_start_method="fork", fast_copies=fast)
+        policy = TensorDictModule(lambda obs: 0.3 * obs[..., :1], in_keys=["observation"], out_keys=["action"])
+        collector = Collector(penv, policy, frames_per_batch=40, total_frames=80, compact_obs=compact_obs)
+        try:
+            batches[fast] = []
+            for batch in collector:
+                if not batches[fast]:                              # the env still runs after batch 1
+                    counts = [c for _, c in penv.worker_pipe()]
+                    assert bool(penv._get_collector_next_keys_to_exclude()) == compact_obs
+                batches[fast].append(batch.clone())
+        finally:
+            collector.shutdown()
+            penv.close(raise_if_closed=False)
+        assert all(c >= 19 for c in counts) if fast else counts == [None, None]
+    assert len(batches[True]) == len(batches[False]) == 2
+    for b1, b0 in zip(batches[True], batches[False]):
+        assert set(b1.keys(True, True)) == set(b0.keys(True, True))
+        for key in b0.keys(True, True):
+            assert torch.equal(b1.get(key), b0.get(key)), key
+        assert b0.get(("next", "done")).any()            # resets inside the batch
