@@ -15,7 +15,8 @@ per second of both workers; ``parallel_speedup`` = parallel / single (target >= 
 full run only: ``env_training_keys_steps_per_s`` and ``parallel_env_training_keys_steps_per_s`` with
 ``keys=TRAINING_KEYS``, ``parallel_env_steps_per_s_blocking_workers`` with ``worker_spin_s=0``
 (workers block on their pipe at once), ``parallel_env_steps_per_s_spinning`` for TorchRL's stock
-ParallelEnv. Both runs: ``independent_env_steps_per_s``: two processes that each step their own env at the
+ParallelEnv, ``parallel_env_steps_per_s_torchrl_copies`` with ``fast_copies=False`` (TorchRL's
+``update_`` and ``clone`` for a step's data). Both runs: ``independent_env_steps_per_s``: two processes that each step their own env at the
 same time with nothing between them, the ceiling of any 2-worker ParallelEnv on this machine
 (``independent_speedup`` = that / single: below 2 where the two processes slow each other down).
 Every rate is its fastest chunk's (the machine may be shared; the bicycle section does the same).
@@ -260,6 +261,7 @@ def run(quick: bool = False, context: Optional[dict] = None) -> dict:
         out["parallel_env_training_keys_steps_per_s"] = measure_parallel(n, keys=TRAINING_KEYS, chunks=15)
         out["parallel_env_steps_per_s_blocking_workers"] = measure_parallel(n, chunks=15, worker_spin_s=0.0)
         out["parallel_env_steps_per_s_spinning"] = measure_parallel(n, polite=False, chunks=15)
+        out["parallel_env_steps_per_s_torchrl_copies"] = measure_parallel(n, chunks=15, fast_copies=False)
     independent = measure_independent(n, chunks=3 if quick else 15)
     out["independent_env_steps_per_s"] = independent
     out["independent_speedup"] = independent / single
