@@ -28,6 +28,7 @@ import multiprocessing.connection
 import os
 import threading
 import time
+from multiprocessing.reduction import ForkingPickler
 from typing import Optional
 
 import torch
@@ -209,6 +210,8 @@ def _polite_worker(*, spin_s: float, fast_copies: bool = True, root_is_next_flag
 _WORKER_PIPE: Optional[_WorkerPipe] = None
 _TORCHRL_WORKER = batched_envs._run_worker_pipe_shared_mem
 _START_LOCK = threading.Lock()
+#: the pickled plain step command, as Connection.send would write it (pickling it anew takes ~10 us)
+_PLAIN_STEP = bytes(ForkingPickler.dumps(("step_and_maybe_reset", {})))
 
 
 def _clone_flat(td, exclude=(), device=None, reuse=None):
@@ -285,7 +288,7 @@ class PoliteParallelEnv(ParallelEnv):
         same = self._root_is_next_flags
         for i in workers_range:
             same[i] = 0
-            self.parent_channels[i].send(("step_and_maybe_reset", {}))
+            self.parent_channels[i].send_bytes(_PLAIN_STEP)   # = send(("step_and_maybe_reset", {}))
         self._wait_for_workers(workers_range)
         device = self.device
         next_td = _clone_flat(self._shared_tensordict_parent_next, self._get_collector_next_keys_to_exclude(),
