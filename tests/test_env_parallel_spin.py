@@ -169,3 +169,15 @@ def test_a_collector_over_fast_copies_collects_what_torchrl_copies_give(compact_
         for key in b0.keys(True, True):
             assert torch.equal(b1.get(key), b0.get(key)), key
         assert b0.get(("next", "done")).any()            # resets inside the batch
+
+
+def test_an_error_in_a_workers_fast_step_ends_the_step_as_in_torchrl():
+    penv = par.make_parallel_env(2, "prop", seed=0)
+    try:
+        td = penv.reset()
+        td.set("action", torch.tensor([[0.0], [float("nan")]]))   # the env raises ValueError in worker 1
+        with pytest.raises(RuntimeError, match="worker 1 dead"):
+            penv.step_and_maybe_reset(td)
+    finally:
+        with pytest.raises(RuntimeError, match="worker 1"):
+            penv.close(raise_if_closed=False)

@@ -105,9 +105,10 @@ class _WorkerPipe:
 class _InPlaceStep:
     """``step_and_maybe_reset`` carried out in a worker as TorchRL's loop does it (step the env on the
     root buffer, write the output into the shared ``next`` and root buffers, raise the done flag), but
-    with one ``torch._foreach_copy_`` per buffer instead of ``TensorDict.update_`` (TorchRL's loop:
-    about 120 us per step on the 2-core machine, this: about 40). Declines (returns False, TorchRL's
-    loop then does it) before the env exists, for any other message, and for CUDA buffers."""
+    with one ``torch._foreach_copy_`` per buffer instead of ``TensorDict.update_`` (in a step on the
+    2-core machine: TorchRL's two update_ calls about 120 us, this with the root check 60-70 us).
+    Declines (returns False, TorchRL's loop then does it) before the env exists, for any other
+    message, and for CUDA buffers."""
 
     def __init__(self, shared_tensordict, signal_done, mark_root_is_next=None) -> None:
         self.env = None
@@ -176,8 +177,8 @@ class _CapturingFactory:
         return env
 
 
-def _polite_worker(*, spin_s: float, fast_copies: bool = True, root_is_next_flags=None, child_pipe, env_fun, shared_tensordict,
-                   worker_idx=None, shm_done_flags=None, mp_event=None, **kwargs):
+def _polite_worker(*, spin_s: float, fast_copies: bool = True, root_is_next_flags=None, child_pipe, env_fun,
+                   shared_tensordict, worker_idx=None, shm_done_flags=None, mp_event=None, **kwargs):
     """Process target of a ``PoliteParallelEnv`` worker: TorchRL's shared-memory worker loop, run with
     a ``_WorkerPipe`` (spinning waits; with ``fast_copies``, plain steps carried out by
     ``_InPlaceStep``, which also sets ``root_is_next_flags[worker_idx]`` to whether its root output is
