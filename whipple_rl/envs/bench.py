@@ -16,8 +16,9 @@ full run only: ``env_training_keys_steps_per_s`` and ``parallel_env_training_key
 ``keys=TRAINING_KEYS``, ``parallel_env_steps_per_s_blocking_workers`` with ``worker_spin_s=0``
 (workers block on their pipe at once), ``parallel_env_steps_per_s_spinning`` for TorchRL's stock
 ParallelEnv, ``parallel_env_steps_per_s_torchrl_copies`` with ``fast_copies=False`` (TorchRL's
-``update_`` and ``clone`` for a step's data). Both runs: ``independent_env_steps_per_s``: two processes that each step their own env at the
-same time with nothing between them, the ceiling of any 2-worker ParallelEnv on this machine
+``update_`` and ``clone`` for a step's data). Both runs: ``independent_env_steps_per_s``: two
+processes that each step their own env at the same time with nothing between them, the ceiling of
+any 2-worker ParallelEnv on this machine
 (``independent_speedup`` = that / single: below 2 where the two processes slow each other down).
 Every rate is its fastest chunk's (the machine may be shared; the bicycle section does the same).
 """
