@@ -222,6 +222,38 @@ def test_workers_start_ignoring_ctrl_c_while_the_main_process_keeps_its_handler(
         signal.signal(signal.SIGINT, previous)
 
 
+def test_a_closed_parallel_env_restarted_for_new_ranges_starts_workers_ignoring_ctrl_c():
+    """_Collection._apply_ranges restarts a closed ParallelEnv before it sets the ranges; the workers
+    it starts there ignore SIGINT like those of the first start."""
+    import multiprocessing
+    import types
+
+    from whipple_rl.trainers import trainer as tr
+
+    ctx = multiprocessing.get_context("fork")
+
+    class _ClosedEnv:
+        is_closed = True
+        ignores = ranges = None
+
+        def start(self):
+            parent, child = ctx.Pipe()
+            proc = ctx.Process(target=_report_sigint_disposition, args=(child,))
+            proc.start()
+            child.close()
+            self.ignores = parent.recv()
+            proc.join(timeout=60)
+            self.is_closed = False
+
+        def set_reset_ranges(self, r):
+            self.ranges = r
+
+    env = _ClosedEnv()
+    collection = types.SimpleNamespace(_pending_ranges="part 2", workers=2, env=env)
+    tr._Collection._apply_ranges(collection)
+    assert env.ignores is True and env.ranges == "part 2" and collection._pending_ranges is None
+
+
 def test_first_ctrl_c_to_the_process_group_stops_a_multiasync_run(tmp_path):
     """A real SIGINT to the whole process group (what a terminal's Ctrl-C sends) while two
     MultiAsyncCollector workers run: the workers ignore it, the main process stops at its next batch,

@@ -264,7 +264,8 @@ class _Collection:
         r, self._pending_ranges = self._pending_ranges, None
         if r is not None:
             if self.workers > 1 and getattr(self.env, "is_closed", False):
-                self.env.start()
+                with _workers_ignore_ctrl_c():   # restarted workers must ignore Ctrl-C too
+                    self.env.start()
             self.env.set_reset_ranges(r)
 
     def sync_weights(self) -> None:
