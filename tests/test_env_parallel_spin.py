@@ -181,3 +181,20 @@ def test_an_error_in_a_workers_fast_step_ends_the_step_as_in_torchrl():
     finally:
         with pytest.raises(RuntimeError, match="worker 1"):
             penv.close(raise_if_closed=False)
+
+
+def test_clones_of_the_output_buffers_flat_and_nested():
+    from tensordict import TensorDict
+
+    flat = TensorDict({"a": torch.ones(2, 1), "b": torch.zeros(2, 3)}, batch_size=[2])
+    out = par._clone_flat(flat, exclude=("b",))
+    assert set(out.keys()) == {"a"} and torch.equal(out["a"], flat["a"])
+    assert out["a"].data_ptr() != flat["a"].data_ptr()                  # a clone
+    reused = par._clone_flat(flat, reuse={"b": out["a"]})
+    assert reused["b"] is out["a"] and reused["a"].data_ptr() != flat["a"].data_ptr()
+    nested = TensorDict({"a": torch.ones(2, 1), "n": {"c": torch.ones(2, 2)}}, batch_size=[2], device="cpu")
+    assert par._clone_flat(nested) is None                            # TorchRL's clone then
+    for device in (None, torch.device("cpu")):
+        out = par._clone_as_torchrl(nested, ("a",), device)
+        assert set(out.keys(True, True)) == {("n", "c")} and out.device == device
+        assert out["n", "c"].data_ptr() != nested["n", "c"].data_ptr()

@@ -104,17 +104,16 @@ class _WorkerPipe:
 
 class _InPlaceStep:
     """``step_and_maybe_reset`` carried out in a worker as TorchRL's loop does it (step the env on the
-    root buffer, write the output into the shared ``next`` and root buffers, raise the done flag), but
-    with one ``torch._foreach_copy_`` per buffer instead of ``TensorDict.update_`` (in a step on the
-    2-core machine: TorchRL's two update_ calls about 120 us, this with the root check 60-70 us).
-    Declines (returns False, TorchRL's loop then does it) before the env exists, for any other
-    message, and for CUDA buffers."""
+    root buffer, write the output into the shared ``next`` and root buffers, raise
+    ``done_flags[index]``), but with one ``torch._foreach_copy_`` per buffer instead of
+    ``TensorDict.update_`` (in a step on the 2-core machine: TorchRL's two update_ calls about
+    120 us, this with the root check 60-70 us). Declines (returns False, TorchRL's loop then does
+    it) before the env exists, for any other message, and for CUDA buffers."""
 
-    def __init__(self, shared_tensordict, signal_done, mark_root_is_next=None) -> None:
+    def __init__(self, shared_tensordict, index: int, done_flags, root_is_next_flags=None) -> None:
         self.env = None
         self.count = 0                      # steps carried out here
-        self.signal_done = signal_done
-        self.mark_root_is_next = mark_root_is_next
+        self.index, self.done_flags, self.root_is_next_flags = index, done_flags, root_is_next_flags
         self.root = shared_tensordict.exclude("next")
         self.next = shared_tensordict.get("next")
         self._plans: dict = {}
@@ -130,9 +129,9 @@ class _InPlaceStep:
         td_next = td.pop("next")
         self._copy(td_next, self.next)
         self._copy(root_next, self.root)
-        if self.mark_root_is_next is not None:
-            self.mark_root_is_next(_root_is_next(root_next, td_next))
-        self.signal_done()
+        if self.root_is_next_flags is not None:
+            self.root_is_next_flags[self.index] = 1 if _root_is_next(root_next, td_next) else 0
+        self.done_flags[self.index] = 1     # TorchRL's done signal for a step
         self.count += 1
         return True
 
@@ -187,17 +186,7 @@ def _polite_worker(*, spin_s: float, fast_copies: bool = True, root_is_next_flag
     step = None
     if (fast_copies and shm_done_flags is not None and worker_idx is not None
             and not kwargs.get("_non_tensor_keys")):
-
-        def signal_done():
-            shm_done_flags[worker_idx] = 1
-
-        mark = None
-        if root_is_next_flags is not None:
-
-            def mark(same: bool):
-                root_is_next_flags[worker_idx] = 1 if same else 0
-
-        step = _InPlaceStep(shared_tensordict, signal_done, mark)
+        step = _InPlaceStep(shared_tensordict, worker_idx, shm_done_flags, root_is_next_flags)
         if not isinstance(env_fun, EnvBase):
             env_fun = _CapturingFactory(env_fun, step)
         else:
@@ -230,6 +219,12 @@ def _clone_flat(td, exclude=(), device=None, reuse=None):
     return TensorDict._new_unsafe(source=out, batch_size=td.batch_size, device=device, nested=False)
 
 
+def _clone_as_torchrl(td, exclude, device):
+    """TorchRL's clone of a step's output buffer (any entries): device None clears the device."""
+    out = td.exclude(*exclude).clone()
+    return out if device is not None else out.clear_device_()
+
+
 class PoliteParallelEnv(ParallelEnv):
     """ParallelEnv for few cores (module docstring): the parent naps 80 % of the previous wait, then
     polls with sched_yield for up to PARENT_SPIN_S, then naps POLL_SLEEP_S between polls; workers
@@ -248,7 +243,6 @@ class PoliteParallelEnv(ParallelEnv):
         super().__init__(num_workers, create_env_fn, *args, **kwargs)
         self.__dict__["_worker_spin_s"] = float(worker_spin_s)
         self.__dict__["_fast_copies"] = bool(fast_copies)
-        self.__dict__["_input_plan"] = None
 
     def _start_workers(self) -> None:
         # TorchRL's _start_workers looks its worker target up in its module at call time: point it at
@@ -263,7 +257,7 @@ class PoliteParallelEnv(ParallelEnv):
                 super()._start_workers()
             finally:
                 batched_envs._run_worker_pipe_shared_mem = _TORCHRL_WORKER
-        self.__dict__["_input_plan"] = None
+        self.__dict__["_input_plan"] = None     # the input keys' shared buffers, made at the first step
 
     @torch.no_grad()
     def step_and_maybe_reset(self, tensordict):
@@ -292,18 +286,16 @@ class PoliteParallelEnv(ParallelEnv):
             self.parent_channels[i].send_bytes(_PLAIN_STEP)   # = send(("step_and_maybe_reset", {}))
         self._wait_for_workers(workers_range)
         device = self.device
-        next_td = _clone_flat(self._shared_tensordict_parent_next, self._get_collector_next_keys_to_exclude(),
-                              device)
+        exclude = self._get_collector_next_keys_to_exclude()
+        shared_next, shared_root = self._shared_tensordict_parent_next, self._shared_tensordict_parent_root
+        next_td = _clone_flat(shared_next, exclude, device)
         # no worker reset: the root's observations are the next ones (as step_mdp makes them in one env)
         reuse = next_td._tensordict if next_td is not None and all(same[i] for i in workers_range) else None
-        root = _clone_flat(self._shared_tensordict_parent_root, (), device, reuse)
+        root = _clone_flat(shared_root, (), device, reuse)
         if next_td is None:
-            next_td = self._shared_tensordict_parent_next.exclude(
-                *self._get_collector_next_keys_to_exclude()).clone()
-            next_td = next_td if device is not None else next_td.clear_device_()
+            next_td = _clone_as_torchrl(shared_next, exclude, device)
         if root is None:
-            root = self._shared_tensordict_parent_root.clone()
-            root = root if device is not None else root.clear_device_()
+            root = _clone_as_torchrl(shared_root, (), device)
         tensordict.set("next", next_td)
         return tensordict, root
 
