@@ -45,12 +45,20 @@ def preview(path, s0: float, rear_contact, yaw: float, spacing: float, n: int = 
     return np.array(_lateral_offsets(path, s0, px, py, yaw, spacing, n))
 
 
-def _lateral_offsets(path, s0: float, px: float, py: float, yaw: float, spacing: float, n: int) -> list:
-    """``preview`` on checked python floats (list of n+1 floats)."""
+def _lateral_offsets(path, s0: float, px: float, py: float, yaw: float, spacing: float, n: int, out=None):
+    """``preview`` on checked python floats: n+1 floats, in ``out`` (an array) when given (float64 array
+    or list otherwise). A Path computes them with its compiled kernel when numba is there."""
+    fast = path._lateral_offsets(s0, px, py, yaw, spacing, n, out) if hasattr(path, "_lateral_offsets") else None
+    if fast is not None:
+        return fast
+    buffer = out
     ey_x, ey_y = -math.sin(yaw), math.cos(yaw)
     point = path._point
     out = []
     for k in range(n + 1):
         x, y = point(s0 + k * spacing)
         out.append((x - px) * ey_x + (y - py) * ey_y)
+    if buffer is not None:
+        buffer[:] = out
+        return buffer
     return out

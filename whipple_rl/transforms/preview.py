@@ -69,7 +69,7 @@ class PathPreview(Transform):
         s0, speed = get_entry(next_tensordict, "path_s").item(), get_entry(next_tensordict, "speed").item()
         ds = preview_spacing(self.spacing, speed, self.preview_time)
         if math.isfinite(s0 + px + py + yaw + ds):
-            t = np.array(_lateral_offsets(path, s0, px, py, yaw, ds, self.n), dtype=np.float32)
+            t = _lateral_offsets(path, s0, px, py, yaw, ds, self.n, np.empty(self.n + 1, dtype=np.float32))
         else:  # compute() raises the explanatory ValueError
             t = self.compute(path, s0, (px, py), yaw, speed).astype(np.float32)
         set_entry(next_tensordict, self._out_key, torch.from_numpy(t))
