@@ -38,6 +38,7 @@ BOOL_KEYS = ("window_end", "window_full", "solver_failed", "action_clipped")
 _UNSET = object()
 _TWO_PI = 2.0 * math.pi
 _NO_BATCH = torch.Size([])
+_split = torch.split_with_sizes
 
 
 def _float_layout():
@@ -181,6 +182,8 @@ class WhippleBicycleEnv(EnvBase):
         self._int_index = [INT_KEYS.index(k) for k in self._emit_int]
         self._bool_index = [BOOL_KEYS.index(k) for k in self._emit_bool] + [4, 5, 6]
         self._bool_names = self._emit_bool + ["terminated", "truncated", "done"]
+        self._int_ones = (1,) * len(self._emit_int)
+        self._bool_ones = (1,) * len(self._bool_names)
         self._front = "path_s_front" in keys or "t0_front" in keys
 
     def _make_specs(self) -> None:
@@ -357,15 +360,17 @@ class WhippleBicycleEnv(EnvBase):
                 int(self.sim.clip_count) - self._clip_offset)
         bools = (window_end, window_full, solver_failed, clipped, terminated, truncated, terminated or truncated)
         ft = torch.from_numpy(f)
+        # views of one buffer per dtype; torch.split_with_sizes makes a view in about 0.5 us (Tensor.split
+        # and unbind cost about twice that)
         if self._all_floats:
-            source = dict(zip(_FLOAT_KEYS, ft.split(_FLOAT_SIZES)))
+            source = dict(zip(_FLOAT_KEYS, _split(ft, _FLOAT_SIZES)))
         else:
             source = {k: ft[a:b] for k, (a, b) in self._emit_float}
         if self._emit_int:
             it = torch.from_numpy(np.array([ints[i] for i in self._int_index], dtype=np.int64))
-            source.update(zip(self._emit_int, it.view(-1, 1).unbind(0)))
+            source.update(zip(self._emit_int, _split(it, self._int_ones)))
         bt = torch.from_numpy(np.array([bools[i] for i in self._bool_index], dtype=np.bool_))
-        source.update(zip(self._bool_names, bt.view(-1, 1).unbind(0)))
+        source.update(zip(self._bool_names, _split(bt, self._bool_ones)))
         if reward is not None:  # None on reset (no reward there)
             if math.isnan(reward):
                 reward = min(1.0, max(0.0, (self.eta_y - t0_rear) / self.eta_y))

@@ -41,8 +41,10 @@ class _FastStepMDP:
         self.excluded = frozenset(excluded)
 
     def __call__(self, tensordict):
-        nxt = tensordict.get("next", None) if self.flat else None
-        if nxt is None or type(tensordict) is not TensorDict or type(nxt) is not TensorDict:
+        if not self.flat or type(tensordict) is not TensorDict:
+            return self.fallback(tensordict)
+        nxt = tensordict._tensordict.get("next")
+        if type(nxt) is not TensorDict:
             return self.fallback(tensordict)
         root, nd = tensordict._tensordict, nxt._tensordict
         from_next = self.keys_next_set
@@ -131,14 +133,14 @@ class WhippleTransformedEnv(TransformedEnv):
     def _plain_step(self, tensordict, parts):
         if parts is None or tensordict.batch_dims or parts[0].run_type_checks:
             return super().step(tensordict)
-        keys = tensordict.keys()
+        keys = tensordict._tensordict if type(tensordict) is TensorDict else tensordict.keys()
         if "_step" in keys or "next" in keys:
             return super().step(tensordict)
         nxt = self._forward(tensordict, parts)
         done_keys, reward_shapes = self._cached("_whipple_step_spec", lambda: (
-            tuple(self.done_keys), {k: self.output_spec["full_reward_spec"][k].shape for k in self.reward_keys}))
+            frozenset(self.done_keys), {k: self.output_spec["full_reward_spec"][k].shape for k in self.reward_keys}))
         entries = nxt._tensordict if type(nxt) is TensorDict else dict(nxt.items())
-        complete = all(k in entries for k in done_keys) and all(
+        complete = done_keys <= entries.keys() and all(
             k in entries and entries[k].shape == shape for k, shape in reward_shapes.items())
         if not complete:
             nxt = self._step_proc_data(nxt)
