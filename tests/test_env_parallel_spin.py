@@ -2,6 +2,7 @@
 plain steps move their data with fast copies that give TorchRL's results."""
 import functools
 import multiprocessing
+import os
 import time
 
 import pytest
@@ -198,3 +199,35 @@ def test_clones_of_the_output_buffers_flat_and_nested():
         out = par._clone_as_torchrl(nested, ("a",), device)
         assert set(out.keys(True, True)) == {("n", "c")} and out.device == device
         assert out["n", "c"].data_ptr() != nested["n", "c"].data_ptr()
+
+
+def test_worker_cpus_auto_pins_only_where_the_workers_fill_every_cpu(monkeypatch):
+    monkeypatch.setattr(par, "_available_cpus", lambda: [0, 1])
+    assert par.worker_cpus(2, None) == [0, 1]
+    assert par.worker_cpus(3, None) == [0, 1]          # worker i on cpus[i % 2]
+    assert par.worker_cpus(1, None) is None             # a free CPU left: the scheduler decides
+    assert par.worker_cpus(1, True) == [0, 1]
+    assert par.worker_cpus(2, False) is None
+    monkeypatch.setattr(par, "_available_cpus", lambda: [])
+    assert par.worker_cpus(2, True) is None             # affinity unknown: nothing pinned
+    with pytest.raises(ValueError, match="pin_workers"):
+        par.PoliteParallelEnv(2, functools.partial(_ProbeEnv, n_obs=4), pin_workers="yes")
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_getaffinity"), reason="needs Linux CPU affinity")
+@pytest.mark.parametrize("pin", [True, False])
+def test_pinned_workers_run_on_one_cpu_each_and_the_parent_stays_free(pin):
+    cpus = sorted(os.sched_getaffinity(0))
+    penv = par.PoliteParallelEnv(2, _probe_fns(), mp_start_method="fork", pin_workers=pin)
+    try:
+        penv.rollout(5, break_when_any_done=False)
+        got = [sorted(os.sched_getaffinity(w.pid)) for w in penv._workers]
+        if pin:
+            assert penv.worker_cpus == cpus
+            assert got == [[cpus[0]], [cpus[1 % len(cpus)]]]
+        else:
+            assert penv.worker_cpus is None and got == [cpus, cpus]
+        assert sorted(os.sched_getaffinity(0)) == cpus
+        assert len(_ride(penv, 5)) == 5
+    finally:
+        penv.close()

@@ -176,13 +176,15 @@ class _CapturingFactory:
         return env
 
 
-def _polite_worker(*, spin_s: float, fast_copies: bool = True, root_is_next_flags=None, child_pipe, env_fun,
-                   shared_tensordict, worker_idx=None, shm_done_flags=None, mp_event=None, **kwargs):
+def _polite_worker(*, spin_s: float, fast_copies: bool = True, root_is_next_flags=None, cpus=None, child_pipe,
+                   env_fun, shared_tensordict, worker_idx=None, shm_done_flags=None, mp_event=None, **kwargs):
     """Process target of a ``PoliteParallelEnv`` worker: TorchRL's shared-memory worker loop, run with
     a ``_WorkerPipe`` (spinning waits; with ``fast_copies``, plain steps carried out by
     ``_InPlaceStep``, which also sets ``root_is_next_flags[worker_idx]`` to whether its root output is
-    its ``next`` output)."""
+    its ``next`` output); ``cpus``: pin worker i to ``cpus[i % len(cpus)]``."""
     global _WORKER_PIPE
+    if cpus and worker_idx is not None:
+        _pin_to(cpus[worker_idx % len(cpus)])
     step = None
     if (fast_copies and shm_done_flags is not None and worker_idx is not None
             and not kwargs.get("_non_tensor_keys")):
@@ -194,6 +196,37 @@ def _polite_worker(*, spin_s: float, fast_copies: bool = True, root_is_next_flag
     _WORKER_PIPE = _WorkerPipe(child_pipe, spin_s, step)
     return _TORCHRL_WORKER(child_pipe=_WORKER_PIPE, env_fun=env_fun, shared_tensordict=shared_tensordict,
                            worker_idx=worker_idx, shm_done_flags=shm_done_flags, mp_event=mp_event, **kwargs)
+
+
+def _available_cpus() -> list:
+    """The CPUs this process may run on (sorted), or [] where that cannot be asked."""
+    try:
+        return sorted(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return []
+
+
+def _pin_to(cpu: int) -> None:
+    """Run this process on ``cpu`` only (best effort: ignored where affinity cannot be set)."""
+    try:
+        os.sched_setaffinity(0, {cpu})
+    except (AttributeError, OSError):  # pragma: no cover - not Linux, or the CPU went away
+        pass
+
+
+def worker_cpus(num_workers: int, pin_workers) -> Optional[list]:
+    """The CPUs the workers are pinned to (worker i to ``cpus[i % len(cpus)]``), or None.
+
+    ``pin_workers``: True pins them, False does not, None (auto) pins them only where the workers
+    fill every CPU this process may use (``num_workers >= len(os.sched_getaffinity(0))``): there
+    each worker then keeps one core and its caches to itself, and the parent moves between them.
+    """
+    if pin_workers is False:
+        return None
+    cpus = _available_cpus()
+    if not cpus or (pin_workers is None and num_workers < len(cpus)):
+        return None
+    return cpus
 
 
 #: in a PoliteParallelEnv worker: its _WorkerPipe (None elsewhere)
@@ -237,20 +270,25 @@ class PoliteParallelEnv(ParallelEnv):
     _last_wait_s = 0.0
 
     def __init__(self, num_workers, create_env_fn, *args, worker_spin_s: float = WORKER_SPIN_S,
-                 fast_copies: bool = True, **kwargs):
+                 fast_copies: bool = True, pin_workers: Optional[bool] = None, **kwargs):
         if not float(worker_spin_s) >= 0.0:
             raise ValueError(f"worker_spin_s must be >= 0, got {worker_spin_s!r}")
+        if pin_workers not in (None, True, False):
+            raise ValueError(f"pin_workers must be None (auto), True or False, got {pin_workers!r}")
         super().__init__(num_workers, create_env_fn, *args, **kwargs)
         self.__dict__["_worker_spin_s"] = float(worker_spin_s)
         self.__dict__["_fast_copies"] = bool(fast_copies)
+        self.__dict__["_pin_workers"] = pin_workers
 
     def _start_workers(self) -> None:
         # TorchRL's _start_workers looks its worker target up in its module at call time: point it at
         # _polite_worker (a module-level function, so spawned workers can unpickle it) meanwhile.
         flags = multiprocessing.RawArray("b", self.num_workers)
         self.__dict__["_root_is_next_flags"] = flags
+        cpus = worker_cpus(self.num_workers, self._pin_workers)
+        self.__dict__["worker_cpus"] = cpus
         target = functools.partial(_polite_worker, spin_s=self._worker_spin_s, fast_copies=self._fast_copies,
-                                   root_is_next_flags=flags)
+                                   root_is_next_flags=flags, cpus=cpus)
         with _START_LOCK:
             batched_envs._run_worker_pipe_shared_mem = target
             try:
@@ -341,13 +379,15 @@ class PoliteParallelEnv(ParallelEnv):
 
 def make_parallel_env(num_workers: int = 2, settings="prop", seed: Optional[int] = None, keys=None,
                       mp_start_method: str = "fork", worker_spin_s: float = WORKER_SPIN_S,
-                      fast_copies: bool = True, **env_kwargs) -> PoliteParallelEnv:
+                      fast_copies: bool = True, pin_workers: Optional[bool] = None,
+                      **env_kwargs) -> PoliteParallelEnv:
     """``num_workers`` processes, each with ``make_env(settings, keys=keys, **env_kwargs)``; worker i
     is seeded ``seed + i`` when ``seed`` is given. ``set_reset_ranges`` and the other env methods are
-    called on every worker (``penv.set_reset_ranges(r)``; start the env first, e.g. with a reset)."""
+    called on every worker (``penv.set_reset_ranges(r)``; start the env first, e.g. with a reset).
+    ``pin_workers``: see ``worker_cpus`` (None: pin each worker to one CPU where the workers fill them all)."""
     if not (isinstance(num_workers, int) and num_workers >= 1):
         raise ValueError(f"num_workers must be an int >= 1, got {num_workers!r}")
     fns = [functools.partial(make_env, settings, seed=None if seed is None else seed + i, keys=keys,
                              **env_kwargs) for i in range(num_workers)]
     return PoliteParallelEnv(num_workers, fns, mp_start_method=mp_start_method, worker_spin_s=worker_spin_s,
-                             fast_copies=fast_copies)
+                             fast_copies=fast_copies, pin_workers=pin_workers)
