@@ -7,6 +7,9 @@ import time
 
 import pytest
 import torch
+from tensordict import TensorDict
+from torchrl.data import Composite, Unbounded
+from torchrl.envs import EnvBase
 
 from whipple_rl.envs import parallel as par
 from whipple_rl.trainers.standin import StandinEnv
@@ -231,3 +234,66 @@ def test_pinned_workers_run_on_one_cpu_each_and_the_parent_stays_free(pin):
         assert len(_ride(penv, 5)) == 5
     finally:
         penv.close()
+
+
+class _InputStateEnv(EnvBase):
+    """An env whose step reads its state from the input tensordict (x_next = x + action, as TorchRL's
+    stateless envs do): a worker that stepped on a stale root would ride on from an old state.
+    Episodes of ``length`` steps."""
+
+    def __init__(self, length: int = 5, offset: float = 0.0):
+        super().__init__(batch_size=torch.Size([]))
+        self.length, self.offset = int(length), float(offset)
+        self.observation_spec = Composite(x=Unbounded(shape=(2,), dtype=torch.float32),
+                                          t=Unbounded(shape=(1,), dtype=torch.int64))
+        self.action_spec = Unbounded(shape=(1,), dtype=torch.float32)
+        self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32)
+
+    def _reset(self, tensordict=None, **kwargs):
+        return TensorDict(x=torch.tensor([self.offset, 0.0]), t=torch.zeros(1, dtype=torch.int64),
+                          done=torch.zeros(1, dtype=torch.bool), terminated=torch.zeros(1, dtype=torch.bool))
+
+    def _step(self, tensordict):
+        x = tensordict.get("x") + torch.cat([tensordict.get("action"), -tensordict.get("action")])
+        t = tensordict.get("t") + 1
+        done = t >= self.length
+        return TensorDict(x=x, t=t, reward=x[:1].clone(), done=done, terminated=done.clone())
+
+    def _set_seed(self, seed):
+        return seed
+
+    def fast_steps(self):
+        return par._WORKER_PIPE.fast_step.count
+
+
+@pytest.mark.parametrize("compact", [False, True])
+def test_fast_copies_give_torchrl_results_for_an_env_that_reads_its_state_from_the_input(compact):
+    """Unsynchronised resets (episodes of 5 and 7 steps), a partial step, then TorchRL's own step."""
+    fns = [functools.partial(_InputStateEnv, length=5, offset=1.0), functools.partial(_InputStateEnv, length=7)]
+    rides, stepped = {}, {}
+    for fast in (True, False):
+        penv = par.PoliteParallelEnv(2, fns, mp_start_method="fork", fast_copies=fast)
+        if compact:   # as a collector with compact_obs: "next" without the observations
+            penv._get_collector_next_keys_to_exclude = lambda: ("x", "t")
+        try:
+            rides[fast] = _ride(penv, 32, mask_at=11)
+            counts = penv.fast_steps() if fast else None
+            # then TorchRL's own step (worker loop, "step" message) from the last root: the workers
+            # must have written their kept root outputs first
+            last_root = rides[fast][-1][1].clone()
+            last_root.set("action", torch.tensor([[0.5], [-0.25]]))
+            stepped[fast] = penv.step(last_root).get(("next", "x"))
+        finally:
+            penv.close()
+        if fast:
+            assert counts == [32, 31]                  # every step but the masked one took the fast path
+    for (s1, r1), (s0, r0) in zip(rides[True], rides[False]):
+        assert set(s1.keys(True, True)) == set(s0.keys(True, True))
+        for key in s0.keys(True, True):
+            assert torch.equal(s1.get(key), s0.get(key)), key
+        for key in r0.keys(True, True):
+            assert torch.equal(r1.get(key), r0.get(key)), key
+    # the state went on from the input: x = offset + sum of the actions since the last reset
+    assert torch.equal(stepped[True], stepped[False])
+    xs = torch.stack([root.get("x") for _, root in rides[True]])
+    assert len({tuple(x) for x in xs[:, 1].tolist()}) > 5         # worker 1's state moved on
