@@ -297,3 +297,27 @@ def test_fast_copies_give_torchrl_results_for_an_env_that_reads_its_state_from_t
     assert torch.equal(stepped[True], stepped[False])
     xs = torch.stack([root.get("x") for _, root in rides[True]])
     assert len({tuple(x) for x in xs[:, 1].tolist()}) > 5         # worker 1's state moved on
+
+
+@pytest.mark.timeout(120)   # stale pipes after a restart would leave the workers waiting for commands
+def test_the_command_frame_is_what_connection_send_writes_and_survives_a_restart():
+    a, b = multiprocessing.Pipe()
+    try:
+        par._write_frame(b.fileno(), par._PLAIN_STEP_FRAME)
+        assert a.recv() == ("step_and_maybe_reset", {})
+        b.send(("step_and_maybe_reset", {}))
+        assert a.recv_bytes() == par._PLAIN_STEP
+    finally:
+        a.close()
+        b.close()
+    penv = par.PoliteParallelEnv(2, _probe_fns(), mp_start_method="fork")
+    try:
+        first = _ride(penv, 4)
+        fds = list(penv._command_fds)
+        penv.close()
+        second = _ride(penv, 4)                  # the workers start again, with new pipes
+        assert penv._command_fds is not None and len(penv._command_fds) == 2
+        assert [c for _, c in penv.worker_pipe()] == [4, 4]
+        assert fds and len(second) == len(first)
+    finally:
+        penv.close()

@@ -26,6 +26,7 @@ import functools
 import multiprocessing
 import multiprocessing.connection
 import os
+import struct
 import threading
 import time
 from multiprocessing.reduction import ForkingPickler
@@ -235,6 +236,15 @@ _TORCHRL_WORKER = batched_envs._run_worker_pipe_shared_mem
 _START_LOCK = threading.Lock()
 #: the pickled plain step command, as Connection.send would write it (pickling it anew takes ~10 us)
 _PLAIN_STEP = bytes(ForkingPickler.dumps(("step_and_maybe_reset", {})))
+#: ... with the 4-byte length header of Connection.send_bytes: one os.write (send_bytes: about 5 us more)
+_PLAIN_STEP_FRAME = struct.pack("!i", len(_PLAIN_STEP)) + _PLAIN_STEP
+
+
+def _write_frame(fd: int, frame: bytes) -> None:
+    """Write a whole message frame to a pipe (as Connection._send does)."""
+    while frame:
+        n = os.write(fd, frame)
+        frame = frame[n:]
 
 
 def _clone_flat(td, exclude=(), device=None, reuse=None):
@@ -296,14 +306,15 @@ class PoliteParallelEnv(ParallelEnv):
             finally:
                 batched_envs._run_worker_pipe_shared_mem = _TORCHRL_WORKER
         self.__dict__["_input_plan"] = None     # the input keys' shared buffers, made at the first step
+        self.__dict__["_command_fds"] = None    # the command pipes' file descriptors, read at the first step
 
     @torch.no_grad()
     def step_and_maybe_reset(self, tensordict):
-        if not (self.__dict__.get("_fast_copies") and not self.is_closed and self._use_buffers
-                and type(tensordict) is TensorDict and not self._non_tensor_keys
-                and "_step" not in tensordict.keys() and "next" not in tensordict.keys()
-                and self.shared_tensordict_parent.device in (self.device, None)
-                and (self.device is None or self.device.type == "cpu")):
+        state = self.__dict__
+        entries = tensordict._tensordict if type(tensordict) is TensorDict else None
+        if not (state.get("_fast_copies") and entries is not None and "_step" not in entries
+                and "next" not in entries and not self.is_closed and self._use_buffers
+                and not self._non_tensor_keys and self._fast_device_ok()):
             return super().step_and_maybe_reset(tensordict)
         shared = self.shared_tensordict_parent
         plan = self.__dict__.get("_input_plan")
@@ -312,18 +323,21 @@ class PoliteParallelEnv(ParallelEnv):
             plan = (keys, [shared.get(k) for k in keys])
             self.__dict__["_input_plan"] = plan
         keys, targets = plan
-        values = [tensordict.get(k, None) for k in keys]
+        values = [entries.get(k) if type(k) is str else tensordict.get(k, None) for k in keys]
         if any(type(v) is not torch.Tensor for v in values):
             return super().step_and_maybe_reset(tensordict)
         torch._foreach_copy_(targets, values)
         self._sync_m2w()
         workers_range = range(self.num_workers)
         same = self._root_is_next_flags
+        fds = state.get("_command_fds")
+        if fds is None:
+            fds = state["_command_fds"] = [self.parent_channels[i].fileno() for i in workers_range]
         for i in workers_range:
             same[i] = 0
-            self.parent_channels[i].send_bytes(_PLAIN_STEP)   # = send(("step_and_maybe_reset", {}))
+            _write_frame(fds[i], _PLAIN_STEP_FRAME)     # = parent_channels[i].send(("step_and_maybe_reset", {}))
         self._wait_for_workers(workers_range)
-        device = self.device
+        device = state["_fast_device"]
         exclude = self._get_collector_next_keys_to_exclude()
         shared_next, shared_root = self._shared_tensordict_parent_next, self._shared_tensordict_parent_root
         next_td = _clone_flat(shared_next, exclude, device)
@@ -334,8 +348,21 @@ class PoliteParallelEnv(ParallelEnv):
             next_td = _clone_as_torchrl(shared_next, exclude, device)
         if root is None:
             root = _clone_as_torchrl(shared_root, (), device)
-        tensordict.set("next", next_td)
+        tensordict._set_str("next", next_td, validated=True, inplace=False, non_blocking=False)
         return tensordict, root
+
+    def _fast_device_ok(self) -> bool:
+        """The buffers are on the env's device (or it has none) and that is the CPU; caches the device
+        as ``_fast_device`` (property lookups on a batched env cost microseconds a step)."""
+        state = self.__dict__
+        cached = state.get("_fast_device_check")
+        shared = self.shared_tensordict_parent
+        if cached is None or cached[0] is not shared:
+            device = self.device
+            ok = shared.device in (device, None) and (device is None or device.type == "cpu")
+            cached = state["_fast_device_check"] = (shared, ok)
+            state["_fast_device"] = device
+        return cached[1]
 
     def _wait_for_workers(self, workers_range):
         if not self._use_buffers:
@@ -352,7 +379,7 @@ class PoliteParallelEnv(ParallelEnv):
             if all(flags[idx[i]] for i in workers_range):
                 for i in workers_range:
                     flags[idx[i]] = 0
-                self._last_wait_s = time.monotonic() - t_start
+                self.__dict__["_last_wait_s"] = time.monotonic() - t_start   # (nn.Module.__setattr__: ~5 us)
                 return
             polls += 1
             now = time.monotonic()
