@@ -218,10 +218,12 @@ def test_worker_cpus_auto_pins_only_where_the_workers_fill_every_cpu(monkeypatch
 
 
 @pytest.mark.skipif(not hasattr(os, "sched_getaffinity"), reason="needs Linux CPU affinity")
-@pytest.mark.parametrize("pin", [True, False])
+@pytest.mark.parametrize("pin", [True, False, "default"])
 def test_pinned_workers_run_on_one_cpu_each_and_the_parent_stays_free(pin):
     cpus = sorted(os.sched_getaffinity(0))
-    penv = par.PoliteParallelEnv(2, _probe_fns(), mp_start_method="fork", pin_workers=pin)
+    kwargs = {} if pin == "default" else {"pin_workers": pin}
+    pin = pin is True
+    penv = par.PoliteParallelEnv(2, _probe_fns(), mp_start_method="fork", **kwargs)
     try:
         penv.rollout(5, break_when_any_done=False)
         got = [sorted(os.sched_getaffinity(w.pid)) for w in penv._workers]

@@ -16,8 +16,8 @@ full run only: ``env_training_keys_steps_per_s`` and ``parallel_env_training_key
 ``keys=TRAINING_KEYS``, ``parallel_env_steps_per_s_blocking_workers`` with ``worker_spin_s=0``
 (workers block on their pipe at once), ``parallel_env_steps_per_s_spinning`` for TorchRL's stock
 ParallelEnv, ``parallel_env_steps_per_s_torchrl_copies`` with ``fast_copies=False`` (TorchRL's
-``update_`` and ``clone`` for a step's data), ``parallel_env_steps_per_s_unpinned`` with
-``pin_workers=False`` (the default pins each worker to a CPU where the workers fill them all). Both runs: ``independent_env_steps_per_s``: two
+``update_`` and ``clone`` for a step's data), ``parallel_env_steps_per_s_pinned`` with
+``pin_workers=True`` (each worker on one CPU). Both runs: ``independent_env_steps_per_s``: two
 processes that each step their own env at the same time with nothing between them, the ceiling of
 any 2-worker ParallelEnv on this machine
 (``independent_speedup`` = that / single: below 2 where the two processes slow each other down).
@@ -151,7 +151,7 @@ def measure_env_and_sim(n_steps: int = 1000, chunks: int = 10, settings: str = "
 
 def measure_parallel(n_steps: int = 1000, num_workers: int = 2, settings: str = "prop", seed: int = 0,
                      polite: bool = True, keys=None, chunks: int = 10, worker_spin_s: float | None = None,
-                     fast_copies: bool = True, pin_workers=None) -> float:
+                     fast_copies: bool = True, pin_workers=False) -> float:
     """Total steps per second of a ParallelEnv(num_workers) of transformed envs (n_steps per worker,
     fastest chunk); ``polite=False``: TorchRL's stock ParallelEnv; ``worker_spin_s``,
     ``fast_copies`` and ``pin_workers``: the ``PoliteParallelEnv`` arguments (None: the default spin)."""
@@ -264,7 +264,7 @@ def run(quick: bool = False, context: Optional[dict] = None) -> dict:
         out["parallel_env_steps_per_s_blocking_workers"] = measure_parallel(n, chunks=15, worker_spin_s=0.0)
         out["parallel_env_steps_per_s_spinning"] = measure_parallel(n, polite=False, chunks=15)
         out["parallel_env_steps_per_s_torchrl_copies"] = measure_parallel(n, chunks=15, fast_copies=False)
-        out["parallel_env_steps_per_s_unpinned"] = measure_parallel(n, chunks=15, pin_workers=False)
+        out["parallel_env_steps_per_s_pinned"] = measure_parallel(n, chunks=15, pin_workers=True)
     independent = measure_independent(n, chunks=3 if quick else 15)
     out["independent_env_steps_per_s"] = independent
     out["independent_speedup"] = independent / single

@@ -220,7 +220,9 @@ def worker_cpus(num_workers: int, pin_workers) -> Optional[list]:
 
     ``pin_workers``: True pins them, False does not, None (auto) pins them only where the workers
     fill every CPU this process may use (``num_workers >= len(os.sched_getaffinity(0))``): there
-    each worker then keeps one core and its caches to itself, and the parent moves between them.
+    each worker then keeps one core to itself, and the parent moves between them. On the 2-core
+    VM this was measured on, pinned and free workers stepped equally fast (docs/environment.md),
+    so ``PoliteParallelEnv`` leaves it off by default.
     """
     if pin_workers is False:
         return None
@@ -280,7 +282,7 @@ class PoliteParallelEnv(ParallelEnv):
     _last_wait_s = 0.0
 
     def __init__(self, num_workers, create_env_fn, *args, worker_spin_s: float = WORKER_SPIN_S,
-                 fast_copies: bool = True, pin_workers: Optional[bool] = None, **kwargs):
+                 fast_copies: bool = True, pin_workers: Optional[bool] = False, **kwargs):
         if not float(worker_spin_s) >= 0.0:
             raise ValueError(f"worker_spin_s must be >= 0, got {worker_spin_s!r}")
         if pin_workers not in (None, True, False):
@@ -406,12 +408,12 @@ class PoliteParallelEnv(ParallelEnv):
 
 def make_parallel_env(num_workers: int = 2, settings="prop", seed: Optional[int] = None, keys=None,
                       mp_start_method: str = "fork", worker_spin_s: float = WORKER_SPIN_S,
-                      fast_copies: bool = True, pin_workers: Optional[bool] = None,
+                      fast_copies: bool = True, pin_workers: Optional[bool] = False,
                       **env_kwargs) -> PoliteParallelEnv:
     """``num_workers`` processes, each with ``make_env(settings, keys=keys, **env_kwargs)``; worker i
     is seeded ``seed + i`` when ``seed`` is given. ``set_reset_ranges`` and the other env methods are
     called on every worker (``penv.set_reset_ranges(r)``; start the env first, e.g. with a reset).
-    ``pin_workers``: see ``worker_cpus`` (None: pin each worker to one CPU where the workers fill them all)."""
+    ``pin_workers``: see ``worker_cpus`` (False, the default: the scheduler places the workers)."""
     if not (isinstance(num_workers, int) and num_workers >= 1):
         raise ValueError(f"num_workers must be an int >= 1, got {num_workers!r}")
     fns = [functools.partial(make_env, settings, seed=None if seed is None else seed + i, keys=keys,
