@@ -48,6 +48,8 @@ WORKER_SPIN_S = 0.01
 #: the first nap lasts this fraction of the previous wait (capped at MAX_FIRST_NAP_S)
 FIRST_NAP_FRACTION = 0.8
 MAX_FIRST_NAP_S = 0.02
+#: a worker yields its core once right after raising its done flag
+WORKER_YIELD_AFTER_STEP = True
 
 
 _blocking_poll = multiprocessing.connection.Connection.poll
@@ -134,6 +136,10 @@ class _InPlaceStep:
             self.root_is_next_flags[self.index] = 1 if _root_is_next(root_next, td_next) else 0
         self.done_flags[self.index] = 1     # TorchRL's done signal for a step
         self.count += 1
+        if WORKER_YIELD_AFTER_STEP:
+            # a parent waiting on this core runs now, not after this worker's next pipe poll
+            # (a parent that shares the core of the last worker saw its flag 46 -> 19 us later)
+            os.sched_yield()
         return True
 
     def _copy(self, source, target) -> None:
