@@ -225,6 +225,7 @@ def test_pinned_workers_run_on_one_cpu_each_and_the_parent_stays_free(pin):
     pin = pin is True
     penv = par.PoliteParallelEnv(2, _probe_fns(), mp_start_method="fork", **kwargs)
     try:
+        assert penv.worker_cpus is None                 # not started yet
         penv.rollout(5, break_when_any_done=False)
         got = [sorted(os.sched_getaffinity(w.pid)) for w in penv._workers]
         if pin:

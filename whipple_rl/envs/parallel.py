@@ -297,6 +297,7 @@ class PoliteParallelEnv(ParallelEnv):
         self.__dict__["_worker_spin_s"] = float(worker_spin_s)
         self.__dict__["_fast_copies"] = bool(fast_copies)
         self.__dict__["_pin_workers"] = pin_workers
+        self.__dict__["worker_cpus"] = None     # the CPUs the workers were pinned to, once started
 
     def _start_workers(self) -> None:
         # TorchRL's _start_workers looks its worker target up in its module at call time: point it at
