@@ -4,7 +4,6 @@ import math
 import os
 import subprocess
 import sys
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -12,7 +11,7 @@ import pytest
 from whipple_rl.paths import Arc, LaneChange, Line, Path, random_path
 from whipple_rl.paths import _kernels as kernels, path as path_module
 from whipple_rl.paths.benchmark import benchmark_path
-from whipple_rl.paths.preview import _lateral_offsets
+from whipple_rl.paths.preview import python_lateral_offsets
 
 pytestmark = pytest.mark.skipif(path_module._kernels() is None, reason="numba not installed")
 
@@ -62,7 +61,7 @@ def test_compiled_preview_gives_the_python_result(index):
     points, s_true = _rider(path, 0.8, n=200)
     for i, ((px, py), s) in enumerate(zip(points.tolist(), s_true)):
         args = (float(s) - 1.0, px, py, 0.4 * math.sin(i), 0.5 + i % 4, 4)
-        ref = np.array(_lateral_offsets(SimpleNamespace(_point=path._point), *args))   # the python loop
+        ref = np.array(python_lateral_offsets(path._point, *args))
         got = path._lateral_offsets(*args)
         np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
         got32 = path._lateral_offsets(*args, out=np.empty(5, dtype=np.float32))
@@ -115,3 +114,17 @@ def test_without_numba_the_python_search_runs_and_agrees():
     s, d = eval(result)
     s_ref, d_ref = p.nearest(np.array([20.0, 1.0]), s_hint=19.0)
     assert s == pytest.approx(s_ref, abs=1e-12) and d == pytest.approx(d_ref, abs=1e-12)
+
+
+def test_kernels_that_fail_their_check_are_not_used_and_say_so(monkeypatch):
+    monkeypatch.setattr(path_module, "_KERNELS", [])
+    monkeypatch.setattr(kernels, "project_local", lambda *a: (kernels.OK, 0.0, 0.0, -1))   # a wrong kernel
+    with pytest.warns(RuntimeWarning, match="python search runs instead"):
+        assert path_module._kernels() is None
+    path = _paths()[0]
+    s, d = path.nearest(path.position(5.0) + np.array([0.0, 0.2]), s_hint=5.0)   # python, right answer
+    assert abs(s - 5.0) < 0.5 and 0.0 < d < 0.3
+    monkeypatch.setattr(path_module, "_KERNELS", [])
+    monkeypatch.setattr(kernels, "project_local", lambda *a: 1 / 0)                  # one that raises
+    with pytest.warns(RuntimeWarning, match="ZeroDivisionError"):
+        assert path_module._kernels() is None

@@ -77,11 +77,50 @@ _KERNELS = []
 
 def _kernels():
     """The compiled search (``whipple_rl.paths._kernels``), imported on first use (numba takes about
-    0.3 s to import), or None without numba."""
+    0.3 s to import) and checked once against the python search (``_check_kernels``), or None:
+    without numba, or when that check fails (with a warning; everything then runs in python)."""
     if not _KERNELS:
         from . import _kernels as module
         _KERNELS.append(module if module.AVAILABLE else None)
+        if module.AVAILABLE:
+            try:
+                problem = _check_kernels()
+            except Exception as exc:  # e.g. a numba that cannot compile the kernels
+                problem = f"{type(exc).__name__}: {exc}"
+            if problem:
+                import warnings
+                warnings.warn(f"whipple_rl.paths: the compiled nearest-point search is not used ({problem}); "
+                              "the python search runs instead (about 20 us a query instead of 2)",
+                              RuntimeWarning, stacklevel=3)
+                _KERNELS[0] = None
     return _KERNELS[0]
+
+
+def _check_kernels() -> str:
+    """Compile (or load) the kernels and compare them with the python search on a small path with
+    every element type, open and closed: '' when they agree, else what differs."""
+    from .elements import Arc, CubicSegment, LaneChange, Line
+    from .preview import python_lateral_offsets
+    paths = [Path([Line(2.0), Arc(3.0, 1.0), LaneChange(4.0, -1.0), CubicSegment((0.0, 3.0, 0.5, -0.2),
+                                                                                 (0.0, 0.0, 1.0, -0.4))]),
+             Path.from_elements([Arc(2.0, 2.0 * math.pi)])]
+    for path in paths:
+        for s_true, off in ((0.3, 0.2), (2.7, -0.4), (6.0, 0.3), (path.length - 0.5, 0.1)):
+            (x, y), th = path._point(s_true), float(path.heading(s_true))
+            px, py = x - off * math.sin(th), y + off * math.cos(th)
+            got = path._project_local_compiled(px, py, s_true + 0.2, DEFAULT_WINDOW)
+            ref = path._project_local(px, py, s_true + 0.2, DEFAULT_WINDOW)
+            if (got[0] is None) != (ref[0] is None) or (ref[0] is not None and not (
+                    abs(got[0] - ref[0]) <= 1e-9 and abs(got[1] - ref[1]) <= 1e-9)):
+                return f"nearest point at s = {s_true}: {got} against {ref}"
+            args = (s_true - 1.0, px, py, th + 0.1, 1.5, 4)
+            ref_t = np.array(python_lateral_offsets(path._point, *args))
+            for out in (None, np.empty(5, dtype=np.float32)):
+                got_t = path._lateral_offsets(*args, out=out)
+                if got_t is None or not np.allclose(got_t, ref_t, rtol=0.0, atol=1e-6):
+                    return f"preview offsets at s = {s_true}: {got_t} against {ref_t}"
+    return ""
+
 
 
 def _wrap_pi(a: float) -> float:
@@ -589,7 +628,7 @@ class Path:
         point at ``s``, from one search (the env's per-step query)."""
         flat = self._flat_data
         if (flat is not None and type(s_hint) is float and window is DEFAULT_WINDOW
-                and type(point) is np.ndarray and point.shape == (2,)):
+                and type(point) is np.ndarray and point.shape == (2,) and _KERNELS[0] is not None):
             # the env's query, once the compiled search has its arrays: straight to the kernel
             px, py = point.tolist()
             if math.isfinite(px) and math.isfinite(py) and math.isfinite(s_hint):

@@ -51,14 +51,19 @@ def _lateral_offsets(path, s0: float, px: float, py: float, yaw: float, spacing:
     fast = path._lateral_offsets(s0, px, py, yaw, spacing, n, out) if hasattr(path, "_lateral_offsets") else None
     if fast is not None:
         return fast
-    buffer = out
+    offsets = python_lateral_offsets(path._point, s0, px, py, yaw, spacing, n)
+    if out is not None:
+        out[:] = offsets
+        return out
+    return offsets
+
+
+def python_lateral_offsets(point, s0: float, px: float, py: float, yaw: float, spacing: float, n: int) -> list:
+    """The preview offsets in python (list of n+1 floats), ``point(s)`` giving the path point (x, y):
+    the reference of the compiled preview."""
     ey_x, ey_y = -math.sin(yaw), math.cos(yaw)
-    point = path._point
-    out = []
+    offsets = []
     for k in range(n + 1):
         x, y = point(s0 + k * spacing)
-        out.append((x - px) * ey_x + (y - py) * ey_y)
-    if buffer is not None:
-        buffer[:] = out
-        return buffer
-    return out
+        offsets.append((x - px) * ey_x + (y - py) * ey_y)
+    return offsets
