@@ -325,12 +325,11 @@ class PoliteParallelEnv(ParallelEnv):
                 and "next" not in entries and not self.is_closed and self._use_buffers
                 and not self._non_tensor_keys and self._fast_device_ok()):
             return super().step_and_maybe_reset(tensordict)
-        shared = self.shared_tensordict_parent
-        plan = self.__dict__.get("_input_plan")
+        plan = state.get("_input_plan")
         if plan is None:
+            shared = self.shared_tensordict_parent
             keys = list(self._env_input_keys)
-            plan = (keys, [shared.get(k) for k in keys])
-            self.__dict__["_input_plan"] = plan
+            plan = state["_input_plan"] = (keys, [shared.get(k) for k in keys])
         keys, targets = plan
         values = [entries.get(k) if type(k) is str else tensordict.get(k, None) for k in keys]
         if any(type(v) is not torch.Tensor for v in values):

@@ -77,7 +77,7 @@ _KERNELS = []
 
 def _kernels():
     """The compiled search (``whipple_rl.paths._kernels``), imported on first use (numba takes about
-    0.3 s to import) and checked once against the python search (``_check_kernels``), or None:
+    0.2 s to import) and checked once against the python search (``_check_kernels``), or None:
     without numba, or when that check fails (with a warning; everything then runs in python)."""
     if not _KERNELS:
         from . import _kernels as module
@@ -99,7 +99,6 @@ def _kernels():
 def _check_kernels() -> str:
     """Compile (or load) the kernels and compare them with the python search on a small path with
     every element type, open and closed: '' when they agree, else what differs."""
-    from .elements import Arc, CubicSegment, LaneChange, Line
     from .preview import python_lateral_offsets
     paths = [Path([Line(2.0), Arc(3.0, 1.0), LaneChange(4.0, -1.0), CubicSegment((0.0, 3.0, 0.5, -0.2),
                                                                                  (0.0, 0.0, 1.0, -0.4))]),
@@ -120,7 +119,6 @@ def _check_kernels() -> str:
                 if got_t is None or not np.allclose(got_t, ref_t, rtol=0.0, atol=1e-6):
                     return f"preview offsets at s = {s_true}: {got_t} against {ref_t}"
     return ""
-
 
 
 def _wrap_pi(a: float) -> float:
@@ -406,18 +404,18 @@ class Path:
                 E[k, K.K_KIND] = K.LINE
             elif isinstance(e, Arc):
                 E[k, K.K_KIND], E[k, K.K_P] = K.ARC, e.radius
-            elif isinstance(e, (LaneChange, CubicSegment)):
-                if isinstance(e, LaneChange):
-                    E[k, K.K_KIND] = K.LANE_CHANGE
-                    E[k, K.K_P:K.K_P + 3] = e._a
-                else:
-                    E[k, K.K_KIND] = K.CUBIC
-                    E[k, K.K_P:K.K_P + 4] = e.x_coeffs
-                    E[k, K.K_P + 4:K.K_P + 8] = e.y_coeffs
-                E[k, K.K_TEND], E[k, K.K_ROW], E[k, K.K_N] = e.t_end, rows, e._n_table
-                rows += e._n_table
+            elif isinstance(e, LaneChange):
+                E[k, K.K_KIND] = K.LANE_CHANGE
+                E[k, K.K_P:K.K_P + 3] = e._a
+            elif isinstance(e, CubicSegment):
+                E[k, K.K_KIND] = K.CUBIC
+                E[k, K.K_P:K.K_P + 4] = e.x_coeffs
+                E[k, K.K_P + 4:K.K_P + 8] = e.y_coeffs
             else:                                   # an element type the kernels do not know
                 return None
+            if E[k, K.K_KIND] >= K.LANE_CHANGE:     # tabulated: rows of the arc-length tables
+                E[k, K.K_TEND], E[k, K.K_ROW], E[k, K.K_N] = e.t_end, rows, e._n_table
+                rows += e._n_table
         TP, SP = np.zeros((max(rows, 1), 6)), np.zeros((max(rows, 1), 6))
         X, Y = np.array(self._sx_list), np.array(self._sy_list)
         done = np.frombuffer(bytes(self._block_done), dtype=np.uint8).copy()
@@ -632,9 +630,10 @@ class Path:
             # the env's query, once the compiled search has its arrays: straight to the kernel
             px, py = point.tolist()
             if math.isfinite(px) and math.isfinite(py) and math.isfinite(s_hint):
-                status, s, d2, _ = _KERNELS[0].project_local(*flat, _BLOCK, self._h, self.length, self.closed,
-                                                              px, py, s_hint, window)
-                if status == 0 and d2 <= window * window:
+                K = _KERNELS[0]
+                status, s, d2, _ = K.project_local(*flat, _BLOCK, self._h, self.length, self.closed,
+                                                   px, py, s_hint, window)
+                if status == K.OK and d2 <= window * window:
                     return s, math.sqrt(d2)
         s, d2 = self._nearest_point(*_finite_xy(point), s_hint, window)
         return s, math.sqrt(d2)

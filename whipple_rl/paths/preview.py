@@ -59,8 +59,9 @@ def _lateral_offsets(path, s0: float, px: float, py: float, yaw: float, spacing:
 
 
 def python_lateral_offsets(point, s0: float, px: float, py: float, yaw: float, spacing: float, n: int) -> list:
-    """The preview offsets in python (list of n+1 floats), ``point(s)`` giving the path point (x, y):
-    the reference of the compiled preview."""
+    """t_P0 .. t_Pn in m (list of n+1 floats) in python, ``point(s)`` giving the path point (x, y) in
+    G (m) at arc length s: (P_Pk - P) . y_C with P = (px, py) and y_C = (-sin yaw, cos yaw), as
+    :func:`preview`. The reference of the compiled preview (and its fallback)."""
     ey_x, ey_y = -math.sin(yaw), math.cos(yaw)
     offsets = []
     for k in range(n + 1):
