@@ -82,6 +82,11 @@ class BicycleParameters:
             if np.linalg.eigvalsh(inertia).min() <= 0.0:
                 raise ValueError(f"BicycleParameters: inertia of body {body} (I_{body}xx, "
                                  f"I_{body}yy, I_{body}zz, I_{body}xz) is not positive definite")
+        if not self.trail > 0.0:
+            raise ValueError(f"BicycleParameters.trail must be > 0 (the front contact point behind the point "
+                             f"where the steering axis meets the ground), got {self.trail!r}")
+        if not self.trail < self.wheelbase:
+            raise ValueError(f"BicycleParameters.trail must be < wheelbase ({self.wheelbase!r} m), got {self.trail!r}")
         if not self.z_B < 0.0:
             raise ValueError(f"BicycleParameters.z_B must be < 0 (above the ground, z down), got {self.z_B!r}")
         if not self.z_H < 0.0:
@@ -133,13 +138,16 @@ class BicycleParameters:
 class SteeringDrive:
     """PD steering drive between B and H about the steering axis.
 
-    tau = P (delta - delta_set) + D d(delta)/dt acts on H (restoring); P in Nm/rad, D in Nms/rad.
+    tau = P (delta - delta_set) + D d(delta)/dt acts on H (restoring); P in Nm/rad, D in Nms/rad;
+    with ``torque_limit`` (N m) tau is clipped to +-torque_limit (a weak steering motor).
     ``SteeringDrive(P=0, D=0)`` (or ``enabled=False``) is the uncontrolled bicycle.
     """
 
     P: float = 9.0
     D: float = 1.6
     enabled: bool = True
+    #: largest |tau| the drive delivers (N m); None: unlimited. A limit clips the PD torque above.
+    torque_limit: float | None = None
 
     def __post_init__(self) -> None:
         _check_finite(self, ["P", "D"])
@@ -147,6 +155,10 @@ class SteeringDrive:
             raise ValueError(f"SteeringDrive.P must be >= 0, got {self.P!r}")
         if self.D < 0.0:
             raise ValueError(f"SteeringDrive.D must be >= 0, got {self.D!r}")
+        if self.torque_limit is not None:
+            _check_finite(self, ["torque_limit"])
+            if not self.torque_limit > 0.0:
+                raise ValueError(f"SteeringDrive.torque_limit must be > 0 N m or None, got {self.torque_limit!r}")
 
 
 @dataclass(frozen=True)

@@ -96,6 +96,16 @@ def _wrap_near(angle: float, reference: float) -> float:
     return angle + _TWO_PI * round(d / _TWO_PI)
 
 
+def _limited_pd_torque(limit: float):
+    """Exudyn ``springTorqueUserFunction``: the connector's own PD torque, clipped to +-limit (N m)."""
+
+    def torque(mbs, t, itemNumber, rotation, angularVelocity, stiffness, damping, offset):
+        tau = stiffness * (rotation - offset) + damping * angularVelocity
+        return limit if tau > limit else (-limit if tau < -limit else tau)
+
+    return torque
+
+
 # ---------------------------------------------------------------------------- simulation
 class BicycleSimulation:
     """Whipple bicycle in Exudyn; built once, reset to any minimal state, stepped per control step.
@@ -171,8 +181,16 @@ class BicycleSimulation:
         drive = cfg.drive
         P_gain = drive.P if drive.enabled else 0.0
         D_gain = drive.D if drive.enabled else 0.0
+        drive_kwargs = {}
+        if drive.enabled and drive.torque_limit is not None:
+            drive_kwargs["springTorqueUserFunction"] = _limited_pd_torque(float(drive.torque_limit))
         self.drive_object = mbs.AddObject(ii.ObjectConnectorTorsionalSpringDamper(
-            markerNumbers=[mB2, mH2], stiffness=P_gain, damping=D_gain, offset=0.0))
+            markerNumbers=[mB2, mH2], stiffness=P_gain, damping=D_gain, offset=0.0, **drive_kwargs))
+        # a horizontal force on the rear body B at its centre of mass (set_lateral_force); zero by default
+        self._lateral_force = 0.0
+        self.lateral_load = mbs.AddLoad(ii.LoadForceVector(
+            markerNumber=mbs.AddMarker(ii.MarkerBodyPosition(bodyNumber=self.bodies["B"], localPosition=[0.0, 0.0, 0.0])),
+            loadVector=[0.0, 0.0, 0.0]))
         ground = mbs.AddObject(ii.ObjectGround(referencePosition=[0.0, 0.0, 0.0]))
         mG = mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=ground, localPosition=[0.0, 0.0, 0.0]))
         # wheel markers at the disc centres, body-aligned: disc axis = body x = axle
@@ -293,6 +311,32 @@ class BicycleSimulation:
         return self._read_minimal()[0]
 
     # ------------------------------------------------------------------ control
+    def set_lateral_force(self, force: float) -> None:
+        """Push the rear body B sideways with ``force`` (N, positive to the left of the heading).
+
+        The force is horizontal, perpendicular to the rear frame's heading (yaw), and acts at B's
+        centre of mass (frame and rider). It is held until changed; its direction follows the
+        heading at the start of each control step. :meth:`reset` sets it back to 0.
+        """
+        try:
+            value = float(force)
+        except (TypeError, ValueError):
+            raise ValueError(f"force must be a real number (N), got {force!r}") from None
+        if not math.isfinite(value):
+            raise ValueError(f"force must be finite (N), got {force!r}")
+        self._lateral_force = value
+        self._apply_lateral_force()
+
+    @property
+    def lateral_force(self) -> float:
+        """The lateral force (N, positive to the left) set by :meth:`set_lateral_force`."""
+        return self._lateral_force
+
+    def _apply_lateral_force(self) -> None:
+        yaw = float(self._q[2])
+        f = self._lateral_force
+        self.mbs.SetLoadParameter(self.lateral_load, "loadVector", [-f * math.sin(yaw), f * math.cos(yaw), 0.0])
+
     def reset(self, q) -> np.ndarray:
         """Set the bicycle to minimal state q (10,) without rebuilding the system.
 
@@ -309,6 +353,8 @@ class BicycleSimulation:
         mbs.systemData.SetAECoordinates(np.zeros(n_ae), configuration=Initial)
         self.steer_set = 0.0
         mbs.SetObjectParameter(self.drive_object, "offset", 0.0)
+        self._lateral_force = 0.0
+        mbs.SetLoadParameter(self.lateral_load, "loadVector", [0.0, 0.0, 0.0])
         s.timeIntegration.startTime = 0.0
         s.timeIntegration.endTime = self.config.control_period
         if not self._solver_initialized:
@@ -355,6 +401,8 @@ class BicycleSimulation:
             return self._result(False, value, clipped, self.message or "simulation failed earlier; call reset()")
         self.steer_set = value
         self.mbs.SetObjectParameter(self.drive_object, "offset", value)
+        if self._lateral_force != 0.0:
+            self._apply_lateral_force()
         solver = self.solver
         if self._steps > 0:
             # continue the solver: only the time window moves (startTime matters when the

@@ -160,7 +160,7 @@ def _failure_from_step(nxt, eta_y: float, eta_roll: float) -> str:
 def ride(policy, path, speed: float, duration: float | None = None, settings: str | None = None,
          label: str | None = None, path_name: str | None = None, max_time: float | None = None,
          record_ode2: bool = False, until_s: float | None = None,
-         on_steps: Callable[[int], None] | None = None) -> RideResult:
+         on_steps: Callable[[int], None] | None = None, env=None) -> RideResult:
     """Ride ``policy`` along ``path`` at ``speed`` (m/s) from the path's start in the reference configuration.
 
     policy: a policy object or anything ``load_policy`` accepts ("lqr", a file, a run folder).
@@ -172,6 +172,9 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
     until_s: end the ride (completed) once P_P0 has travelled this arc length (m) along the path.
     on_steps: called with the number of control steps made since its last call (every 25 steps
     and at the end), e.g. to drive a progress bar.
+    env: the env to ride in, e.g. ``make_env(settings, params=..., config=...)`` for another bicycle
+    or steering drive (its reset options are set here); default: one cached env per settings with
+    the benchmark bicycle.
     The ride ends early when the bicycle fails: |roll| > 45 deg (``"roll"``), d(P, P_P0) > 3.5 m
     (``"distance"``), a solver failure (``"solver"``), or when the policy raises or returns a
     non-finite angle (``"policy: ..."``).
@@ -199,7 +202,7 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
     if duration is None and max_time is None:
         max_time = 3.0 * length / speed + 30.0
 
-    env = _get_env(settings)
+    env = _get_env(settings) if env is None else env
     env.set_reset_options(path=path, speed=speed, initial_state="reference", max_episode_steps=math.inf)
     start = _time.perf_counter()
     td = env.reset()
