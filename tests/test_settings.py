@@ -1,27 +1,30 @@
-"""Settings as data: Table 6 of the paper, feature names, bad names."""
+"""Settings as data: Table 6 of the paper, the path-relative rel, feature names, mirror signs, bad names."""
 import dataclasses
 
 import pytest
 
-from whipple_rl.settings import SETTINGS, Settings, feature_names, get_settings
+from whipple_rl.settings import (PAPER_SETTINGS, SETTINGS, Settings, feature_names, get_settings, mirror_signs,
+                                  mirror_signs_for)
 
 
 def test_table6_rows():
-    rows = {name: (s.yaw_unit_vector, s.preview_spacing, s.distance, s.reward_shape, s.chi1, s.algorithm)
-            for name, s in SETTINGS.items()}
+    assert set(PAPER_SETTINGS) | {"rel"} == set(SETTINGS)
+    rows = {name: (s.yaw_unit_vector, s.preview_spacing, s.distance, s.reward_shape, s.chi1, s.algorithm,
+                   s.observation) for name, s in SETTINGS.items() if name in PAPER_SETTINGS}
     assert rows == {
-        "prop": (True, "velocity", "rear", "linear", 1.0, "SAC"),
-        "alt1": (False, "velocity", "rear", "linear", 1.0, "SAC"),
-        "alt2": (True, 2.0, "rear", "linear", 1.0, "SAC"),
-        "alt3": (True, "velocity", "front", "linear", 1.0, "SAC"),
-        "alt4": (True, "velocity", "rear", "gaussian", 1.0, "SAC"),
-        "alt5": (True, "velocity", "rear", "linear", 0.5, "SAC"),
+        "prop": (True, "velocity", "rear", "linear", 1.0, "SAC", "paper"),
+        "alt1": (False, "velocity", "rear", "linear", 1.0, "SAC", "paper"),
+        "alt2": (True, 2.0, "rear", "linear", 1.0, "SAC", "paper"),
+        "alt3": (True, "velocity", "front", "linear", 1.0, "SAC", "paper"),
+        "alt4": (True, "velocity", "rear", "gaussian", 1.0, "SAC", "paper"),
+        "alt5": (True, "velocity", "rear", "linear", 0.5, "SAC", "paper"),
     }
-    # each alternative differs from prop in exactly one parameter
+    # each alternative (and rel) differs from prop in exactly one parameter
     prop = dataclasses.asdict(SETTINGS["prop"])
     for name, s in SETTINGS.items():
         diff = {k for k, v in dataclasses.asdict(s).items() if prop[k] != v and k != "name"}
         assert len(diff) == (0 if name == "prop" else 1), (name, diff)
+    assert {k for k, v in dataclasses.asdict(SETTINGS["rel"]).items() if prop[k] != v} == {"name", "observation"}
 
 
 def test_frozen_and_chi2():
@@ -37,7 +40,25 @@ def test_feature_names_order_and_sizes():
                      "steer_rate", "theta_F_rate", "t_P0", "t_P1", "t_P2", "t_P3", "t_P4"]
     assert feature_names("alt1")[:3] == ["x_P", "y_P", "yaw"] and len(feature_names("alt1")) == 15
     assert {name: s.n_obs for name, s in SETTINGS.items()} == {
-        "prop": 16, "alt1": 15, "alt2": 16, "alt3": 16, "alt4": 16, "alt5": 16}
+        "prop": 16, "alt1": 15, "alt2": 16, "alt3": 16, "alt4": 16, "alt5": 16, "rel": 12}
+
+
+def test_rel_feature_names_hold_no_global_pose():
+    names = feature_names("rel")
+    assert names == ["roll", "steer", "roll_rate", "steer_rate", "speed", "heading_error", "lateral_offset",
+                     "t_P0", "t_P1", "t_P2", "t_P3", "t_P4"]
+    assert not {"x_P", "y_P", "yaw", "yaw_x", "yaw_y", "theta_R", "theta_F", "theta_F_rate"} & set(names)
+    # a relative Settings ignores yaw_unit_vector: the layout is the same either way
+    assert feature_names(Settings("r", yaw_unit_vector=False, observation="relative")) == names
+
+
+def test_mirror_signs():
+    signs = dict(zip(feature_names("rel"), mirror_signs("rel")))
+    assert signs.pop("speed") == 1.0 and set(signs.values()) == {-1.0}
+    prop = dict(zip(feature_names("prop"), mirror_signs("prop")))
+    assert [n for n, v in prop.items() if v == 1.0] == ["x_P", "yaw_x", "theta_R", "theta_F", "theta_F_rate"]
+    with pytest.raises(ValueError, match="my_feature"):
+        mirror_signs_for(["roll", "my_feature"])
 
 
 def test_unknown_settings_lists_valid_names():
@@ -49,7 +70,8 @@ def test_unknown_settings_lists_valid_names():
 
 
 @pytest.mark.parametrize("kwargs", [dict(preview_spacing=-1.0), dict(preview_spacing="time"),
-                                    dict(distance="middle"), dict(reward_shape="cubic"), dict(chi1=1.5)])
+                                    dict(distance="middle"), dict(reward_shape="cubic"), dict(chi1=1.5),
+                                    dict(observation="global")])
 def test_bad_fields(kwargs):
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=next(iter(kwargs)).split("_")[0]):
         Settings("x", **kwargs)

@@ -1,4 +1,4 @@
-"""The paper's investigated settings for the RL framework (Table 6), as data.
+"""The paper's investigated settings for the RL framework (Table 6), and the path-relative ``rel``, as data.
 
 Each setting differs from the proposed one (``prop``) in a single parameter:
 
@@ -11,7 +11,12 @@ alt2     q'     2 m          d(P, P_P0)   linear     1     SAC
 alt3     q'     v * 0.4 s    d(Q, P_Q0)   linear     1     SAC
 alt4     q'     v * 0.4 s    d(P, P_P0)   gaussian   1     SAC
 alt5     q'     v * 0.4 s    d(P, P_P0)   linear     0.5   SAC
+rel      (rel)  v * 0.4 s    d(P, P_P0)   linear     1     SAC
 ======== ====== ============ ============ ========== ===== =========
+
+``rel`` (not in the paper) observes only what the task depends on: roll, steer, their rates, the
+speed, the heading error and the signed lateral offset relative to the path at P_P0, and t_P
+(``REL_NAMES``); no position, global yaw or wheel angle. The six rows of the paper are unchanged.
 """
 from __future__ import annotations
 
@@ -24,6 +29,8 @@ PREVIEW_TIME = 0.4
 N_PREVIEW = 4
 
 Spacing = Union[str, float]
+#: observation layouts: the paper's state vector (eq. 3) or the path-relative one of ``rel``
+OBSERVATIONS = ("paper", "relative")
 
 
 @dataclass(frozen=True)
@@ -37,6 +44,8 @@ class Settings:
     reward_shape: "linear" (eq. 5) or "gaussian" (eq. 6).
     chi1: weight of the path part rho_y; chi2 = 1 - chi1 weights the roll part (eq. 4).
     algorithm: RL algorithm name.
+    observation: "paper" (q or q', then t_P: eq. 3) or "relative" (``REL_NAMES``, then t_P: the
+        path-relative state of ``rel``; ``yaw_unit_vector`` then plays no part).
     """
 
     name: str
@@ -46,8 +55,11 @@ class Settings:
     reward_shape: str = "linear"
     chi1: float = 1.0
     algorithm: str = "SAC"
+    observation: str = "paper"
 
     def __post_init__(self) -> None:
+        if self.observation not in OBSERVATIONS:
+            raise ValueError(f"observation must be one of {', '.join(OBSERVATIONS)}, got {self.observation!r}")
         if not (self.preview_spacing == "velocity" or (
                 isinstance(self.preview_spacing, (int, float)) and not isinstance(self.preview_spacing, bool)
                 and self.preview_spacing > 0)):
@@ -67,7 +79,7 @@ class Settings:
 
     @property
     def n_obs(self) -> int:
-        """Length of the observation vector: 11 + 5 with q', 10 + 5 with q."""
+        """Length of the observation vector: 11 + 5 with q', 10 + 5 with q, 7 + 5 for "relative"."""
         return len(feature_names(self))
 
 
@@ -78,7 +90,10 @@ SETTINGS: dict[str, Settings] = {
     "alt3": Settings("alt3", distance="front"),
     "alt4": Settings("alt4", reward_shape="gaussian"),
     "alt5": Settings("alt5", chi1=0.5),
+    "rel": Settings("rel", observation="relative"),
 }
+#: the six settings of the paper's Table 6 (kept exactly as published, for reproduction)
+PAPER_SETTINGS = ("prop", "alt1", "alt2", "alt3", "alt4", "alt5")
 
 
 def get_settings(name: "str | Settings") -> Settings:
@@ -95,6 +110,10 @@ Q_NAMES = ("x_P", "y_P", "yaw", "roll", "steer", "theta_R", "theta_F", "roll_rat
            "theta_F_rate")
 Q_PRIME_NAMES = ("x_P", "y_P", "yaw_x", "yaw_y", "roll", "steer", "theta_R", "theta_F", "roll_rate",
                  "steer_rate", "theta_F_rate")
+#: the path-relative state of ``rel`` (before t_P): roll, steer (rad), their rates (rad/s), the speed
+#: r_F * theta_F_rate (m/s), the heading error (yaw minus the path's heading at P_P0, wrapped to
+#: (-pi, pi], rad) and the lateral offset of P from the path (m, > 0 = left of the path tangent)
+REL_NAMES = ("roll", "steer", "roll_rate", "steer_rate", "speed", "heading_error", "lateral_offset")
 
 
 def preview_names(n: int = N_PREVIEW) -> list[str]:
@@ -103,19 +122,23 @@ def preview_names(n: int = N_PREVIEW) -> list[str]:
 
 
 def feature_names(settings: "str | Settings") -> list[str]:
-    """Names of the observation entries in the paper's order: q (or q'), then t_P."""
+    """Names of the observation entries in order: q (or q', the paper's order) or ``REL_NAMES``
+    (observation "relative"), then t_P."""
     s = get_settings(settings)
+    if s.observation == "relative":
+        return list(REL_NAMES) + preview_names()
     return list(Q_PRIME_NAMES if s.yaw_unit_vector else Q_NAMES) + preview_names()
 
 
 #: features that change sign under the mirror image in the global x-z plane (y -> -y): lateral
-#: position, yaw (angle or its sine), roll, steer and their rates, and the signed preview distances.
+#: position, yaw (angle or its sine), roll, steer and their rates, the signed preview distances, and
+#: the heading error and lateral offset relative to the path (the mirrored path turns the other way).
 #: The bicycle is symmetric about its own x-z plane, so a mirrored ride with the negated steering set
 #: angle is a ride of the same bicycle (whipple_rl.explain.symmetry, trainers.augment).
-MIRROR_ODD_FEATURES = frozenset({"y_P", "yaw", "yaw_y", "roll", "steer", "roll_rate", "steer_rate"}
-                                | set(preview_names()))
-#: features that the mirror image keeps: x position, cos yaw, wheel angles and the front wheel rate
-MIRROR_EVEN_FEATURES = frozenset({"x_P", "yaw_x", "theta_R", "theta_F", "theta_F_rate"})
+MIRROR_ODD_FEATURES = frozenset({"y_P", "yaw", "yaw_y", "roll", "steer", "roll_rate", "steer_rate",
+                                 "heading_error", "lateral_offset"} | set(preview_names()))
+#: features that the mirror image keeps: x position, cos yaw, wheel angles, the front wheel rate and speed
+MIRROR_EVEN_FEATURES = frozenset({"x_P", "yaw_x", "theta_R", "theta_F", "theta_F_rate", "speed"})
 
 
 def mirror_signs_for(names) -> list[float]:

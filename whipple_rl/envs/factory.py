@@ -10,6 +10,7 @@ from torchrl.envs.utils import _StepMDP
 
 from ..settings import Settings, get_settings
 from ..transforms import KeepKeys, ObservationVector, PathFollowingReward, PathPreview, YawUnitVector
+from ..transforms.relative import PathRelativeState
 from .env import BASE_KEYS, ETA_ROLL, ETA_Y, WhippleBicycleEnv
 
 
@@ -179,15 +180,20 @@ class WhippleTransformedEnv(TransformedEnv):
 
 
 def make_transforms(settings: "str | Settings" = "prop", eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL) -> Compose:
-    """The transforms of ``settings``: [YawUnitVector], PathPreview, PathFollowingReward, ObservationVector."""
+    """The transforms of ``settings``: [YawUnitVector], PathPreview, PathFollowingReward, ObservationVector;
+    for the path-relative observation (``rel``) PathRelativeState ("q_rel") instead of YawUnitVector."""
     s = get_settings(settings)
+    relative = s.observation == "relative"
     transforms = []
-    if s.yaw_unit_vector:
+    if s.yaw_unit_vector and not relative:
         transforms.append(YawUnitVector("q", "q_prime"))
     transforms.append(PathPreview(n=4, spacing=s.preview_spacing))
+    if relative:
+        transforms.append(PathRelativeState("q_rel"))
     transforms.append(PathFollowingReward(distance=s.distance, shape=s.reward_shape, chi1=s.chi1,
                                           eta_y=eta_y, eta_roll=eta_roll))
-    transforms.append(ObservationVector(["q_prime" if s.yaw_unit_vector else "q", "t_P"], "observation"))
+    state = "q_rel" if relative else "q_prime" if s.yaw_unit_vector else "q"
+    transforms.append(ObservationVector([state, "t_P"], "observation"))
     return Compose(*transforms)
 
 
