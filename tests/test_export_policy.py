@@ -166,3 +166,41 @@ def test_baseline_name():
     assert baseline_name(" LQR ") == "lqr" and baseline_name("lqr") == "lqr"
     assert baseline_name("pretrained") is None and baseline_name("runs/prop-0") is None
     assert baseline_name(load_policy("lqr")) is None      # a policy object is not a spec
+
+
+def test_policy_kinds_are_one_explicit_list():
+    from whipple_rl.explain.policies import POLICY_KINDS, policy_kind, policy_kinds_text
+
+    names = [k.name for k in POLICY_KINDS]
+    assert names[:3] == ["pretrained", "pretrained-prop", "lqr"]
+    assert [k.name for k in POLICY_KINDS if k.baseline] == ["lqr"]
+    assert policy_kind(" LQR ").name == "lqr" and policy_kind("pretrained-prop").name == "pretrained-prop"
+    assert policy_kind(__file__).name == "FILE" and policy_kind(".").name == "RUN_DIR"
+    with pytest.raises(ValueError) as err:
+        policy_kind("pretrained-alt9")
+    for name in names:      # the message lists every valid kind
+        assert name in str(err.value)
+    assert all(name in policy_kinds_text() for name in names)
+
+
+def test_pretrained_prop_is_the_shipped_prop_agent(tmp_path, monkeypatch):
+    import whipple_rl.explain.policies as policies
+
+    prop = load_policy("pretrained-prop")
+    assert prop.settings == "prop" and prop.feature_names == feature_names("prop")
+    assert prop.source == str(policies.PRETRAINED_PROP_PATH.resolve())
+    monkeypatch.setattr(policies, "PRETRAINED_PROP_PATH", tmp_path / "no-agent.pt")
+    with pytest.raises(PretrainedNotAvailableError, match="pretrained-prop"):
+        load_policy("pretrained-prop")
+    assert load_policy("pretrained").settings == "prop"      # the other name keeps its own file
+
+
+def test_init_actor_accepts_every_shipped_agent_name():
+    from whipple_rl.assets import SHIPPED_AGENTS
+    from whipple_rl.trainers.checkpoint import CheckpointError, initial_actor_state
+
+    for name in SHIPPED_AGENTS:
+        state, info = initial_actor_state(name)
+        assert info["source"] == str(SHIPPED_AGENTS[name]) and any(k.endswith(".weight") for k in state)
+    with pytest.raises(CheckpointError):
+        initial_actor_state("pretrained-alt9")

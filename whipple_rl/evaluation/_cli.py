@@ -10,8 +10,9 @@ from typing import Any
 
 import numpy as np
 
-POLICY_HELP = ("policy: a policy file (whipple-rl export), a run folder, 'pretrained' (the shipped agent) "
-               "or 'lqr' (the classical baseline)")
+POLICY_HELP = ("policy: a policy file (whipple-rl export), a run folder, 'pretrained' (the shipped agent), "
+               "'pretrained-prop' (the shipped agent of the paper's prop setting) or 'lqr' (the classical "
+               "baseline); whipple_rl.explain.POLICY_KINDS lists them")
 
 
 def add_policy_argument(parser, multiple: bool = False, default: str = "pretrained") -> None:
@@ -37,7 +38,7 @@ def safe_name(label: str, width: int = 60) -> str:
 def policy_label(spec: str) -> str:
     """Short label of a policy spec: the name, or the file/folder name."""
     p = Path(spec)
-    if spec in ("pretrained", "lqr"):
+    if spec in ("pretrained", "pretrained-prop", "lqr"):
         return spec
     if p.name == "policy.pt" and p.parent.name:
         return p.parent.name

@@ -72,7 +72,7 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
     """
     from pathlib import Path
 
-    from whipple_rl.explain.export import export_policy, read_policy_metadata
+    from whipple_rl.policy_file import export_policy, read_policy_metadata
     from whipple_rl.trainers.checkpoint import load_deterministic_actor
 
     source = Path(source)

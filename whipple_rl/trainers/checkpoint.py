@@ -2,7 +2,7 @@
 
 Files of a run DIR: ``checkpoint.pt`` (resumable state), ``deployed.pt`` (the deployed actor),
 ``summary.json``, ``logs/``, optionally ``buffer/`` (TorchRL memmap storage of the replay buffer) and
-``policy.pt`` (written by ``whipple_rl.explain.export.export_policy``).
+``policy.pt`` (written by ``whipple_rl.policy_file.export_policy``).
 All files are written to a temporary name first and moved into place (``os.replace``), so a crash
 never leaves a half-written checkpoint; an unreadable or mismatched checkpoint is never overwritten.
 """
@@ -178,21 +178,35 @@ def load_deterministic_actor(run_dir_or_checkpoint: str | os.PathLike) -> tuple[
     return module, meta
 
 
+def export_deployed(record: dict, settings: str, path: str | os.PathLike, metadata: dict | None = None) -> Path:
+    """Write the actor of a deployed record (the content of ``deployed.pt``) as a policy file
+    (``whipple_rl.policy_file``) to ``path``; its metadata is the record's (without the network)
+    updated with ``metadata``. Returns the path written."""
+    from whipple_rl.policy_file import export_policy
+
+    from .agent import deterministic_actor
+
+    module = deterministic_actor(record["n_obs"], tuple(record["hidden"]), record["net_state"], record["limit"])
+    meta = {k: v for k, v in record.items() if k not in ("net_state", "format", "version")}
+    meta.update(metadata or {})
+    return export_policy(module, settings, path, meta)
+
+
 def initial_actor_state(source: str | os.PathLike) -> tuple[dict, dict]:
     """The actor network state to start a training run from (``whipple-rl train --init-actor``).
 
-    ``source``: ``"pretrained"`` (the shipped agent), a run DIR, a ``deployed.pt`` / validated
+    ``source``: a shipped agent's name (``"pretrained"``, ``"pretrained-prop"``: ``whipple_rl.assets``), a run DIR, a ``deployed.pt`` / validated
     snapshot / ``checkpoint.pt`` file (its deployed actor), or a policy file written by ``whipple-rl
     export`` from a trainer actor (a ``--symmetrize``d file gives the network inside it, not the
     symmetrised combination). Returns (state of the TanhNormal actor network: ``ObservationScale``
     "0.scale" and the MLP "1.*", with both outputs), info (source, steps, settings, n_obs where
     known). Raises ``CheckpointError`` for anything else.
     """
-    text = os.fspath(source).strip()
-    if text == "pretrained":
-        from whipple_rl.explain.policies import PRETRAINED_PATH
+    from whipple_rl.assets import SHIPPED_AGENTS
 
-        path = PRETRAINED_PATH
+    text = os.fspath(source).strip()
+    if text.lower() in SHIPPED_AGENTS:
+        path = SHIPPED_AGENTS[text.lower()]
         if not path.is_file():
             raise CheckpointError(f"no shipped agent at {str(path)!r} to start from")
     else:
@@ -211,7 +225,7 @@ def initial_actor_state(source: str | os.PathLike) -> tuple[dict, dict]:
         info = {k: rec.get(k) for k in ("settings", "steps", "n_obs", "hidden", "seed")}
         return dict(rec["net_state"]), {**info, "source": str(path)}
     if zipfile.is_zipfile(path):
-        from whipple_rl.explain.export import PolicyFormatError, exported_actor_net_state
+        from whipple_rl.policy_file import PolicyFormatError, exported_actor_net_state
 
         try:
             state, meta = exported_actor_net_state(path)

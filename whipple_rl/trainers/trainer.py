@@ -814,10 +814,8 @@ class Trainer:
         return TrainResult(status, code, summary)
 
     def _export(self) -> None:
-        try:
-            from whipple_rl.explain.export import export_policy
-        except ImportError:
-            return
+        from whipple_rl.policy_file import export_policy
+
         rec = self._deployed_for_export()
         module = deterministic_actor(rec["n_obs"], tuple(rec["hidden"]), rec["net_state"], rec["limit"])
         meta = {k: v for k, v in rec.items() if k not in ("net_state", "format", "version")}

@@ -1,5 +1,9 @@
 """Self-contained policy files: export a deterministic actor, load it back as a policy.
 
+The file format every layer shares: the trainer writes ``policy.pt`` at the end of a run,
+``whipple-rl export`` writes any actor, the evaluation and explain commands read it back (through
+``whipple_rl.explain.load_policy``). It imports nothing of the library but ``whipple_rl.settings``.
+
 A policy file is one ``torch.export`` archive (``torch.export.save``) of the deterministic actor
 (float32 observation ``[B, n_obs]`` -> steering set angle ``[B, 1]`` in rad) with a JSON metadata
 record stored inside the archive (``extra/whipple_rl_policy.json``): settings name, observation
@@ -165,7 +169,7 @@ def read_policy_metadata(path: str | os.PathLike) -> dict[str, Any]:
     if not path.is_file():
         raise FileNotFoundError(f"policy file {str(path)!r} does not exist")
     expected = (
-        f"a whipple-rl policy file (a torch.export archive written by whipple_rl.explain.export_policy "
+        f"a whipple-rl policy file (a torch.export archive written by whipple_rl.policy_file.export_policy "
         f"or 'whipple-rl export', containing extra/{METADATA_NAME})"
     )
     if not zipfile.is_zipfile(path):
@@ -251,6 +255,15 @@ class TorchPolicy:
             self.module = _batch_actor(live).eval()
         elif self.module is None:
             self.module = _load_program(Path(self.source))
+
+
+def live_policy(module, settings_name: str, metadata: dict | None = None, source: str = "") -> TorchPolicy:
+    """Wrap a live torch actor (float32 obs ``[..., n_obs]`` -> steering set angle ``[..., 1]`` rad) as a
+    policy; the observation layout is ``metadata["feature_names"]`` or that of ``settings_name``."""
+    names = list((metadata or {}).get("feature_names") or _settings_feature_names(settings_name))
+    wrapped = _batch_actor(module).eval()
+    return TorchPolicy(module=wrapped, settings=settings_name, feature_names=names,
+                       metadata=dict(metadata or {}), source=source)
 
 
 def _load_exported(path: Path):

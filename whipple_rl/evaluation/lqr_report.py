@@ -1,12 +1,11 @@
-"""Measure the LQR baseline like the paper measures an agent (slow; not part of the tests).
+"""Measure the LQR baseline like the paper measures an agent (slow: minutes per speed; not a test).
 
 Rides with ``whipple_rl.evaluation.sweep``: the benchmark path once around and random paths of
 curriculum part 4 (30 s rides), at the given speeds; prints a markdown table of the mean and max
-distance d(P, P_P0) per speed and path kind, writes the rows as JSON and, when the evaluation
-figure functions exist, the figures docs/img/baseline_T_*.png.
+distance d(P, P_P0) per speed and path kind, writes the rows as JSON and the figures
+``baseline_T_*.png`` and ``baseline_distances_*.png`` (docs/baseline.md shows them).
 
-    nice -n 10 python -m whipple_rl.control.report --out-json /tmp/baseline_rides.json \
-        --figures docs/img --n-random 3
+    python -m whipple_rl.evaluation.lqr_report --out-json baseline_rides.json --figures docs/img --n-random 3
 """
 from __future__ import annotations
 
@@ -56,7 +55,7 @@ def table(rows: list[dict]) -> str:
 
 
 def figures(rows: list[dict], out_dir: "str | Path", prefix: str = "baseline_") -> list[Path]:
-    """T(v) and mean/max distance figures from the evaluation developer's figure functions."""
+    """T(v) and mean/max distance figures per path kind, written to ``out_dir``; returns the paths."""
     from whipple_rl.evaluation.figures import plot_distances_over_speed, plot_T_over_speed
 
     out_dir = Path(out_dir)
