@@ -248,7 +248,10 @@ def test_controller_reads_every_settings_layout(name, models):
     assert c.settings == name and c.feature_names == feature_names(name)
     obs = np.zeros(len(c.feature_names))
     f = c.feature_names.index
-    obs[f("theta_F_rate")] = 4.0 / 0.35
+    if "theta_F_rate" in c.feature_names:
+        obs[f("theta_F_rate")] = 4.0 / 0.35
+    else:  # rel observes the speed itself (m/s)
+        obs[f("speed")] = 4.0
     obs[f("roll")], obs[f("steer")], obs[f("roll_rate")], obs[f("steer_rate")] = 0.01, -0.02, 0.03, -0.04
     ds = c.preview_spacing(4.0)
     t = preview_from_geometry(-0.2, 0.03, 0.0, 0.0, float(ds))

@@ -1,7 +1,8 @@
 """Gain-scheduled discrete LQR path follower with curvature feed-forward.
 
 The controller acts like an agent: it reads the observation of any of the paper's settings
-(minimal coordinates and the path preview t_P0..t_P4) and returns the steering set angle
+(minimal coordinates and the path preview t_P0..t_P4) or of the path-relative ``rel`` (it reads
+the speed there instead of the front wheel rate) and returns the steering set angle
 delta_set (rad) for the next control period (0.05 s) of the PD steering drive.
 
 Per scheduled speed v the design model is the discrete linear model x+ = A x + B u of
@@ -393,21 +394,28 @@ def _fit_arc(rel, sigma, h, k, iterations: int = 6):
 # ------------------------------------------------------------------------------ observation
 @dataclass(frozen=True)
 class ObservationLayout:
-    """Indices of the entries the controller reads, found by name in ``feature_names(settings)``."""
+    """Indices of the entries the controller reads, found by name in ``feature_names(settings)``.
+
+    The forward speed comes from ``theta_F_rate`` (rad/s, the paper's state: speed = rF * rate) or,
+    when the observation has no wheel rate (the path-relative ``rel``), from ``speed`` (m/s);
+    ``speed_is_rate`` says which. Offset, heading error and curvature always come from the preview.
+    """
 
     names: tuple
     roll: int
     steer: int
     roll_rate: int
     steer_rate: int
-    theta_F_rate: int
+    speed: int
+    speed_is_rate: bool
     preview: tuple
 
     @classmethod
     def from_names(cls, names) -> "ObservationLayout":
         names = tuple(names)
-        missing = [k for k in ("roll", "steer", "roll_rate", "steer_rate", "theta_F_rate", "t_P0", "t_P1")
-                   if k not in names]
+        missing = [k for k in ("roll", "steer", "roll_rate", "steer_rate", "t_P0", "t_P1") if k not in names]
+        if "theta_F_rate" not in names and "speed" not in names:
+            missing.append("theta_F_rate or speed")
         if missing:
             raise ValueError(f"observation names lack {missing}: {names}")
         preview = []
@@ -415,8 +423,10 @@ class ObservationLayout:
         while f"t_P{k}" in names:
             preview.append(names.index(f"t_P{k}"))
             k += 1
+        rate = "theta_F_rate" in names
         return cls(names, names.index("roll"), names.index("steer"), names.index("roll_rate"),
-                   names.index("steer_rate"), names.index("theta_F_rate"), tuple(preview))
+                   names.index("steer_rate"), names.index("theta_F_rate" if rate else "speed"), rate,
+                   tuple(preview))
 
 
 # ------------------------------------------------------------------------------ controller
@@ -518,7 +528,7 @@ class LQRController:
         if not np.isfinite(obs).all():
             raise ValueError("obs must be finite (found NaN or inf)")
         L = self.layout
-        measured = obs[..., L.theta_F_rate] * self.front_wheel_radius
+        measured = obs[..., L.speed] * (self.front_wheel_radius if L.speed_is_rate else 1.0)
         t = obs[..., list(L.preview)]
         # the environment spaces the preview with the measured speed; a speed so low that the
         # preview collapses is reported by the schedule, not here

@@ -55,8 +55,9 @@ def ride_linear(controller, models: LinearModels, speed: float, curvature=0.0, x
     """Closed loop of ``controller`` (a policy) on the linear model at a grid ``speed``.
 
     The observation is assembled for the controller's settings: minimal coordinates with the
-    lateral state (yaw = e_yaw, y_P = e_y, x_P = s; wheel angles 0, theta_F_rate = v / rF) and the
-    exact-geometry preview.
+    lateral state (yaw = e_yaw, y_P = e_y, x_P = s; wheel angles 0, theta_F_rate = v / rF), or for
+    ``rel`` the lateral state itself (lateral_offset = e_y, heading_error = e_yaw, speed = v), and
+    the exact-geometry preview.
     """
     from whipple_rl.settings import PREVIEW_TIME, get_settings
 
@@ -73,15 +74,19 @@ def ride_linear(controller, models: LinearModels, speed: float, curvature=0.0, x
     rF = getattr(controller, "front_wheel_radius", 0.35)
     for _ in range(steps):
         obs = np.zeros(len(names))
-        obs[idx["x_P"]] = s
-        obs[idx["y_P"]] = x[0]
-        if "yaw" in idx:
-            obs[idx["yaw"]] = x[1]
+        if "lateral_offset" in idx:   # the path-relative observation (rel)
+            obs[idx["lateral_offset"]], obs[idx["heading_error"]] = x[0], x[1]
+            obs[idx["speed"]] = speed
         else:
-            obs[idx["yaw_x"]], obs[idx["yaw_y"]] = np.cos(x[1]), np.sin(x[1])
+            obs[idx["x_P"]] = s
+            obs[idx["y_P"]] = x[0]
+            if "yaw" in idx:
+                obs[idx["yaw"]] = x[1]
+            else:
+                obs[idx["yaw_x"]], obs[idx["yaw_y"]] = np.cos(x[1]), np.sin(x[1])
+            obs[idx["theta_F_rate"]] = speed / rF
         for k, name in ((2, "roll"), (3, "steer"), (4, "roll_rate"), (5, "steer_rate")):
             obs[idx[name]] = x[k]
-        obs[idx["theta_F_rate"]] = speed / rF
         t = preview_from_geometry(x[0], x[1], kfun, s, spacing)
         for i, ti in enumerate(t):
             obs[idx[f"t_P{i}"]] = ti

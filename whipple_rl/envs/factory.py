@@ -205,13 +205,14 @@ TRAINING_KEYS = ("observation", "t0", "ride_step", "window_step", "window_end", 
 
 def make_env(settings: "str | Settings" = "prop", seed: Optional[int] = None, path=None,
              speed: Optional[float] = None, keys=None, **overrides) -> WhippleTransformedEnv:
-    """The Whipple bicycle env with the transforms of ``settings`` ("prop", "alt1" .. "alt5").
+    """The Whipple bicycle env with the transforms of ``settings`` ("prop", "alt1" .. "alt5", "rel").
 
     ``keys``: None keeps every key (docs/environment.md); a sequence (e.g. ``TRAINING_KEYS``) keeps
     only those (and reward and the done flags), which makes ParallelEnv and collector copies cheaper.
     ``path``, ``speed`` and ``overrides`` (initial_state, max_episode_steps, ranges, params, config,
     eta_y, eta_roll, n_max, n_min, device) go to ``WhippleBicycleEnv``. ``env.settings`` is the Settings.
-    The result's "observation" is the paper's state vector (16 values, 15 for alt1).
+    The result's "observation" is the paper's state vector (16 values, 15 for alt1), or for "rel" the
+    path-relative state (12 values, ``whipple_rl.settings.feature_names``).
     """
     s = get_settings(settings)
     base_keys = None

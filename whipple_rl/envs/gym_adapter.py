@@ -34,7 +34,8 @@ def _scalar(t):
 class WhippleBicycleGymEnv(gym.Env):
     """Gymnasium view of ``make_env(settings, **kwargs)``.
 
-    observation: float32 (16,) or (15,) (alt1), the paper's state vector; action: float32 (1,),
+    observation: float32 (16,) or (15,) (alt1), the paper's state vector, or (12,) the path-relative
+    state of ``rel`` (``whipple_rl.settings.feature_names``); action: float32 (1,),
     steering set angle in rad in [-70, 70] deg. ``reset(options=...)`` accepts the env's reset options
     (path, speed, initial_state, max_episode_steps); they stay in effect for later resets, as with
     ``set_reset_options``. ``info`` holds distances, counters and flags (see INFO_KEYS).

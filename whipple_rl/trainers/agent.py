@@ -23,9 +23,10 @@ def _mlp(n_in: int, n_out: int, hidden: tuple[int, ...]) -> MLP:
 
 
 #: fixed input divisors per observation feature (all others 1): positions in units of 100 m, angles
-#: that span [-pi, pi) in units of pi, the front wheel rate (5.7 .. 20 rad/s at 2 .. 7 m/s) in 10 rad/s
+#: that span [-pi, pi) in units of pi, the front wheel rate (5.7 .. 20 rad/s at 2 .. 7 m/s) in 10 rad/s,
+#: the speed of ``rel`` (2 .. 7 m/s) in 10 m/s
 FEATURE_DIVISORS = {"x_P": 100.0, "y_P": 100.0, "yaw": math.pi, "theta_R": math.pi, "theta_F": math.pi,
-                    "theta_F_rate": 10.0}
+                    "theta_F_rate": 10.0, "speed": 10.0}
 
 
 class ObservationScale(nn.Module):

@@ -113,7 +113,11 @@ class StandinEnv(EnvBase):
 
 
 def make_standin_env(settings: str = "prop", seed: int | None = None, **kwargs) -> StandinEnv:
-    """Factory with the signature of ``whipple_rl.envs.make_env`` (settings is ignored)."""
+    """Factory with the signature of ``whipple_rl.envs.make_env`` (settings only sets n_obs, the
+    length of its observation layout)."""
+    from whipple_rl.settings import get_settings
+
+    kwargs.setdefault("n_obs", get_settings(settings).n_obs)
     return StandinEnv(seed=seed, **kwargs)
 
 
