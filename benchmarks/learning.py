@@ -121,17 +121,22 @@ def run_state(run_dir: Path, budget: dict) -> str:
 
 
 def budget_spent(summary: dict, budget: dict) -> bool:
-    """Has a run whose summary.json is ``summary`` spent ``budget`` (``{"steps": n}`` or ``{"minutes": m}``)?"""
+    """Has a run whose summary.json is ``summary`` spent ``budget``: ``{"steps": n}``, or
+    ``{"minutes": m, "max_steps": n}`` (run time m minutes, or n learning steps reached first)?"""
+    steps = int(summary.get("steps") or 0)
     if "steps" in budget:
-        return int(summary.get("steps") or 0) >= int(budget["steps"])
-    return float(summary.get("wall_seconds") or 0.0) >= 60.0 * float(budget["minutes"])
+        return steps >= int(budget["steps"])
+    return (float(summary.get("wall_seconds") or 0.0) >= 60.0 * float(budget["minutes"])
+            or steps >= int(budget.get("max_steps", DEFAULT_MAX_STEPS)))
 
 
 def stop_after(seconds: float):
     """A trainer callback that asks the run to stop once its run time reaches ``seconds``."""
 
     def callback(trainer) -> None:
-        if trainer.wall_seconds() >= seconds:
+        if not trainer.stop_requested and trainer.wall_seconds() >= seconds:
+            say(f"run time budget ({seconds / 60.0:g} min) spent at step {trainer.steps:,}: stopping the run "
+                "(the trainer reports it as interrupted)")
             trainer.stop_requested = True
 
     return callback
@@ -168,7 +173,7 @@ def train_seed(args, seed: int, preset, train_args: dict, budget: dict, run_dir:
         from whipple_rl.trainers.standin import StandinRanges, make_standin_env
 
         extra.update(env_factory=make_standin_env, for_part=StandinRanges.for_part, lerp=StandinRanges.lerp)
-    total = int(budget["steps"]) if "steps" in budget else int(args.max_steps)
+    total = int(budget["steps"]) if "steps" in budget else int(budget["max_steps"])
     cfg = TrainConfig(settings=args.settings, seed=seed, total_steps=total, out_dir=str(run_dir), preset=preset,
                       resume=state == "resume", save_buffer=not args.no_save_buffer,
                       keep_validated=args.keep_validated, progress=not args.no_progress,
@@ -341,12 +346,15 @@ def main(argv: list[str] | None = None) -> int:
         get = lambda k: train_args.get(k, defaults[k])   # noqa: E731
         check_budget(args.minutes, args.steps, preset.init_random_frames, get("min_gap"), preset.utd,
                      get("val_rides"), get("val_ride_steps"))
+        if args.max_steps < 1:
+            raise ValueError(f"--max-steps must be >= 1, got {args.max_steps}")
         if args.eval_workers is not None and args.eval_workers < 1:
             raise ValueError(f"--eval-workers must be >= 1, got {args.eval_workers}")
     except ValueError as exc:
         print(f"learning benchmark: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    budget = {"steps": int(args.steps)} if args.steps is not None else {"minutes": float(args.minutes)}
+    budget = ({"steps": int(args.steps)} if args.steps is not None else
+              {"minutes": float(args.minutes), "max_steps": int(args.max_steps)})
     plan = EvaluationPlan.quick() if args.quick else EvaluationPlan.paper()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -156,6 +156,7 @@ def test_run_state_new_resume_finished(tmp_path):
     assert cli.run_state(tmp_path / "a", {"steps": 30_000}) == "resume"        # a larger budget goes on
     assert cli.run_state(tmp_path / "a", {"minutes": 10}) == "finished"
     assert cli.run_state(tmp_path / "a", {"minutes": 10.5}) == "resume"
+    assert cli.run_state(tmp_path / "a", {"minutes": 10.5, "max_steps": 20_000}) == "finished"   # step cap
     _fake_run(tmp_path / "b", steps=100, status="nan_loss", checkpoint=False)
     assert cli.run_state(tmp_path / "b", {"steps": 20_000}) == "finished"
     _fake_run(tmp_path / "c", steps=100, status="running", checkpoint=False)   # killed before a checkpoint
@@ -204,13 +205,14 @@ def test_a_run_stopped_before_its_budget_stops_the_benchmark(tmp_path, monkeypat
 
     monkeypatch.setattr(trainer_module, "train", interrupted)
     with pytest.raises(cli.BenchmarkInterrupted, match="run the same command again"):
-        cli.train_seed(_Args(), 0, PRESETS["fast"], {}, {"minutes": 5}, tmp_path / "r")
+        cli.train_seed(_Args(), 0, PRESETS["fast"], {}, {"minutes": 5, "max_steps": 10**6}, tmp_path / "r")
 
 
 def test_minutes_budget_callback():
     class T:
         stop_requested = False
         t = 0.0
+        steps = 123
 
         def wall_seconds(self):
             return self.t
