@@ -266,6 +266,11 @@ def evaluate_seed(run_dir: Path, seed: int, plan, keep_validated: bool, workers:
     return {"deployed": dep, "first_meeting": first}
 
 
+def _rides_of(plan) -> dict:
+    """The plan's rides (a baseline rides them as it is, symmetrised or not)."""
+    return {k: v for k, v in plan.as_dict().items() if k != "symmetrize"}
+
+
 def baseline_record(out: Path, name: str, settings: str, plan, workers: int | None) -> dict | None:
     """T(v) of the baseline (``load_policy(name)``, e.g. "lqr") on the plan, cached in OUT."""
     if name == "none":
@@ -275,11 +280,11 @@ def baseline_record(out: Path, name: str, settings: str, plan, workers: int | No
     path = out / f"baseline-{name}.json"
     if path.is_file():
         rec = json.loads(path.read_text())
-        if rec.get("plan") == plan.as_dict() and rec.get("settings") == settings:
+        if rec.get("plan") == _rides_of(plan) and rec.get("settings") == settings:
             return rec
     say(f"baseline {name}: riding the plan ({len(plan.speeds)} speeds)")
-    rows = evaluate_policy(name, name, plan, settings=settings, workers=workers)
-    rec = {"label": name, "settings": settings, "plan": plan.as_dict(), "T_benchmark": per_speed(rows, "benchmark"),
+    rows = evaluate_policy(name, name, plan, settings=settings, workers=workers, symmetrize=False)
+    rec = {"label": name, "settings": settings, "plan": _rides_of(plan), "T_benchmark": per_speed(rows, "benchmark"),
            "T_random": per_speed(rows, "random")}
     path.write_text(json.dumps(rec, indent=1))
     return rec
@@ -318,6 +323,8 @@ def make_parser() -> argparse.ArgumentParser:
                    help="with --minutes: learning steps a run may reach at most")
     p.add_argument("--no-save-buffer", action="store_true",
                    help="do not checkpoint the replay buffer (a resumed run then restarts from an empty buffer)")
+    p.add_argument("--symmetrize", action="store_true",
+                   help="ride the agents mirror-symmetrised, as 'whipple-rl export --symmetrize' ships them")
     p.add_argument("--baseline", default="lqr", help="policy drawn beside the seeds ('lqr'; 'none': no baseline)")
     p.add_argument("--eval-workers", type=int, default=None, help="ride processes (default: 2)")
     p.add_argument("--no-eval", action="store_true", help="train only")
@@ -355,7 +362,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     budget = ({"steps": int(args.steps)} if args.steps is not None else
               {"minutes": float(args.minutes), "max_steps": int(args.max_steps)})
-    plan = EvaluationPlan.quick() if args.quick else EvaluationPlan.paper()
+    plan = EvaluationPlan.quick(args.symmetrize) if args.quick else EvaluationPlan.paper(args.symmetrize)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     config = {"command": args.command, "settings": args.settings, "preset": preset.to_dict(), "seeds": seeds,

@@ -301,6 +301,24 @@ def test_without_snapshots_a_deployed_agent_at_the_papers_level_is_an_upper_boun
     assert ev["first_meeting"]["source"] == "deployed" and ev["first_meeting"]["step"] == 4000
 
 
+def test_symmetrize_rides_the_mirror_symmetrised_agent_and_the_baseline_as_it_is(tmp_path, monkeypatch):
+    from whipple_rl.explain.symmetry import MirrorSymmetricPolicy
+
+    _tiny_policy(tmp_path / "p.pt", 10)
+    seen = []
+
+    def fake_sweep(policies, speeds, paths, **kw):
+        seen.append(policies)
+        return []
+
+    monkeypatch.setattr("whipple_rl.evaluation.sweeps.sweep", fake_sweep)
+    plan = EvaluationPlan.quick(symmetrize=True)
+    lb.evaluate_policy(str(tmp_path / "p.pt"), "a", plan)
+    lb.evaluate_policy("lqr", "lqr", plan, symmetrize=False)
+    assert isinstance(seen[0][0], MirrorSymmetricPolicy) and seen[1] == ["lqr"]
+    assert plan.as_dict()["symmetrize"] is True and EvaluationPlan.quick().as_dict() != plan.as_dict()
+
+
 # -- end to end ---------------------------------------------------------------------------------------
 TINY = ["--preset-arg", "hidden=[16,16]", "--preset-arg", "batch_size=32", "--preset-arg", "init_random_frames=200",
         "--preset-arg", "workers=1", "--preset-arg", 'collector="parallel"', "--preset-arg", "frames_per_batch=50",

@@ -59,12 +59,15 @@ BUDGET_VALIDATION_STEPS_PER_S = 1000.0
 @dataclass(frozen=True)
 class EvaluationPlan:
     """Which rides an agent is judged on: the benchmark path once around at ``speeds`` (m/s) and
-    ``random_rides`` random paths per speed (30 s, path seed ``random_seed``)."""
+    ``random_rides`` random paths per speed (30 s, path seed ``random_seed``); with ``symmetrize``
+    the agents ride mirror-symmetrised (``explain.symmetry.MirrorSymmetricPolicy``, as
+    ``whipple-rl export --symmetrize`` ships them), baselines as they are."""
 
     name: str = "paper"
     speeds: tuple = PAPER_SPEEDS
     random_rides: int = RANDOM_RIDES
     random_seed: int = RANDOM_SEED
+    symmetrize: bool = False
 
     def __post_init__(self) -> None:
         if not self.speeds:
@@ -73,14 +76,14 @@ class EvaluationPlan:
             raise ValueError(f"random_rides must be >= 0, got {self.random_rides!r}")
 
     @classmethod
-    def paper(cls) -> "EvaluationPlan":
+    def paper(cls, symmetrize: bool = False) -> "EvaluationPlan":
         """The paper's 21 speeds, 5 random rides per speed (docs/results.md)."""
-        return cls()
+        return cls(symmetrize=bool(symmetrize))
 
     @classmethod
-    def quick(cls) -> "EvaluationPlan":
+    def quick(cls, symmetrize: bool = False) -> "EvaluationPlan":
         """Three speeds, one random ride each."""
-        return cls(name="quick", speeds=QUICK_SPEEDS, random_rides=QUICK_RANDOM_RIDES)
+        return cls(name="quick", speeds=QUICK_SPEEDS, random_rides=QUICK_RANDOM_RIDES, symmetrize=bool(symmetrize))
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -172,17 +175,30 @@ def _round(x: float | None, digits: int = 6) -> float | None:
 # -- rides ---------------------------------------------------------------------------------------
 def evaluate_policy(policy, label: str, plan: EvaluationPlan, paths: Sequence[str] = ("benchmark", "random"),
                     speeds: Sequence[float] | None = None, settings: str | None = None,
-                    workers: int | None = None, progress: bool | Callable = False) -> list[dict]:
+                    workers: int | None = None, progress: bool | Callable = False,
+                    symmetrize: bool | None = None) -> list[dict]:
     """Sweep rows (JSON-ready) of one policy (a ``load_policy`` spec) on the plan's rides
     (``sweeps.sweep``: benchmark path once around, random paths of ``plan.random_seed``).
-    settings: the env settings (default: the policy's own; a baseline is built for them)."""
+    settings: the env settings (default: the policy's own; a baseline is built for them).
+    symmetrize: ride it mirror-symmetrised (default: ``plan.symmetrize``; pass False for a baseline)."""
     from whipple_rl.evaluation.sweeps import rows_without_results, sweep
 
     paths = [p for p in paths if p != "random" or plan.random_rides > 0]
-    rows = sweep([policy], list(speeds if speeds is not None else plan.speeds), paths, labels=[label],
+    sym = plan.symmetrize if symmetrize is None else symmetrize
+    rows = sweep(_as_ridden([policy], sym), list(speeds if speeds is not None else plan.speeds), paths, labels=[label],
                  seed=plan.random_seed, n_random=max(1, plan.random_rides), settings=settings, workers=workers,
                  progress=progress)
     return rows_without_results(rows)
+
+
+def _as_ridden(specs: Sequence, symmetrize: bool) -> list:
+    """The policies as a sweep rides them: the specs themselves, or their mirror-symmetrised form."""
+    if not symmetrize:
+        return list(specs)
+    from whipple_rl.explain.policies import load_policy
+    from whipple_rl.explain.symmetry import MirrorSymmetricPolicy
+
+    return [MirrorSymmetricPolicy(load_policy(p)) for p in specs]
 
 
 def validated_snapshots(run_dir: str | Path) -> list[tuple[int, Path]]:
@@ -221,7 +237,8 @@ def first_meeting_snapshot(snapshots: Sequence[tuple[int, Path]], plan: Evaluati
                 f"(benchmark path at {top:g} m/s)")
             from whipple_rl.evaluation.sweeps import rows_without_results, sweep
 
-            rows = rows_without_results(sweep([str(f) for _, f in unscreened], [top], ["benchmark"],
+            rows = rows_without_results(sweep(_as_ridden([str(f) for _, f in unscreened], plan.symmetrize),
+                                              [top], ["benchmark"],
                                               labels=[f.name for _, f in unscreened], workers=workers))
             for s, f in unscreened:
                 mine = [r for r in rows if r["policy"] == f.name]
