@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "select": ("whipple_rl.evaluation.cli_select", "rank candidate agents (e.g. train --keep-validated snapshots)"),
     "export": ("whipple_rl.explain.cli_export", "export a trained actor to a self-contained policy file"),
     "explain": ("whipple_rl.explain.cli_explain", "SHAP explanation of a policy on the benchmark slalom"),
+    "robustness": ("whipple_rl.evaluation.cli_robustness", "failure rate and distance of policies under perturbations"),
 }
 
 
