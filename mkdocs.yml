@@ -5,7 +5,7 @@ docs_dir: docs
 site_dir: site
 strict: true
 
-# docs/dev/ holds the developers' working notes: not part of the site
+# docs/dev/ holds the contracts between the packages (for contributors, with CONTRIBUTING.md): not part of the site
 exclude_docs: |
   dev/
   tutorials/_*.py
