@@ -449,10 +449,13 @@ def plot_validation_over_minutes(records: Sequence[Mapping], out: str | Path) ->
         first = r.get("first_meeting_paper")
         if first and first.get("minutes") is not None:
             ax.axvline(first["minutes"], color=f"C{i % 10}", ls="--", lw=1)
+    if not any(r["validation_curve"]["minutes"] for r in records):
+        ax.text(0.5, 0.5, "no validations yet", transform=ax.transAxes, ha="center", va="center")
     ax.set_yscale("log")
     ax.set_xlabel("run time (min)" + (", approximate: step x mean time per step" if approx else ""))
     ax.set_ylabel("validation mean error e")
-    ax.set_title("Validation error (dotted: curriculum end, dashed: first agent at the paper's level)")
+    ax.set_title("Validation error e (mean distance / 3.5 m); dotted: curriculum end,\n"
+                 "dashed: first agent at the paper's level", fontsize=10)
     ax.grid(alpha=0.3)
     if any(r["validation_curve"]["minutes"] for r in records):
         ax.legend(fontsize=8)
