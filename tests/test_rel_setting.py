@@ -11,7 +11,7 @@ from whipple_rl.bicycle import SimulationConfig, minimal_state
 from whipple_rl.control import load_lqr
 from whipple_rl.envs import make_env
 from whipple_rl.paths import Arc, LaneChange, Line, Path
-from whipple_rl.settings import feature_names
+from whipple_rl.settings import feature_names, mirror_signs
 
 #: a path with a line, both turns and a lane change within the first ~8 s at 4.5 m/s
 ELEMENTS = (Line(6.0), Arc(12.0, 0.8), LaneChange(14.0, 2.5), Arc(-10.0, 0.9), Line(40.0))
@@ -61,6 +61,18 @@ def rides():
     q0, q1 = initial_state(path), initial_state(copy, wheels=(2.0, 0.4))
     np.testing.assert_allclose(q1[:2], moved(q0[:2]))
     return {s: (lqr_ride(s, path, q0), lqr_ride(s, copy, q1)) for s in ("rel", "prop")}
+
+
+def test_rel_mirror_signs_hold_on_the_mirrored_ride(rides):
+    """The mirror image (y -> -y) of the ride is the ride of the mirrored path from the mirrored state,
+    and its rel observations are ``obs * mirror_signs("rel")``."""
+    mirrored = [Arc(-e.radius, e.angle) if isinstance(e, Arc) else LaneChange(e.length, -e.width)
+                if isinstance(e, LaneChange) else e for e in ELEMENTS]
+    q0 = initial_state(Path.from_elements(ELEMENTS)) * np.array([1, -1, -1, -1, -1, 1, 1, -1, -1, 1])
+    obs_mirror, t0_mirror = lqr_ride("rel", Path.from_elements(mirrored), q0)
+    (obs, t0), _ = rides["rel"]
+    np.testing.assert_allclose(obs_mirror, obs * np.array(mirror_signs("rel")), rtol=0, atol=1e-5)
+    np.testing.assert_allclose(t0_mirror, t0, rtol=0, atol=1e-3)
 
 
 def test_rel_ride_is_the_same_on_a_moved_and_turned_copy(rides):

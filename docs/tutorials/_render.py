@@ -133,6 +133,8 @@ def settings_table() -> str:
         spacing = f"v * {PREVIEW_TIME} s" if s.preview_spacing == "velocity" else f"{s.preview_spacing:g} m"
         t0 = "d(P, P_P0)" if s.distance == "rear" else "d(Q, P_Q0)"
         yaw = "q' (cos, sin)" if s.yaw_unit_vector else "q (angle)"
+        if s.observation == "relative":
+            yaw = "none (path-relative)"
         rows.append(f"| `{s.name}` | {yaw} | {spacing} | {t0} | "
                     f"{s.reward_shape} | {s.chi1:g} | {s.chi2:g} | {s.algorithm} | {s.n_obs} |")
     return "\n".join(rows)
