@@ -60,7 +60,7 @@ def test_unscaled_state_loads_as_before():
 
 
 def test_fallback_agent_prefers_a_later_curriculum_part():
-    from whipple_rl.trainers.trainer import _better_fallback
+    from whipple_rl.trainers.validation import better_fallback as _better_fallback
 
     assert _better_fallback(1, 0.3, None)
     best = {"validation_part": 2, "validation_error": 0.10}

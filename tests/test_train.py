@@ -193,20 +193,20 @@ def _report_sigint_disposition(conn):
 
 @pytest.mark.parametrize("method", ["spawn", "fork"])
 def test_workers_start_ignoring_ctrl_c_while_the_main_process_keeps_its_handler(method):
-    """Inside _workers_ignore_ctrl_c a started process ignores SIGINT, but the main process keeps its
+    """Inside workers_ignore_ctrl_c a started process ignores SIGINT, but the main process keeps its
     handler between the starts (a Ctrl-C during the workers' start-up must not be lost); the handler
     is back in place after each start and Process.start is restored after the block."""
     import multiprocessing
     import signal
 
-    from whipple_rl.trainers import trainer as tr
+    from whipple_rl.trainers import collection as tr
 
     ctx = multiprocessing.get_context(method)
     seen = []
     previous = signal.signal(signal.SIGINT, lambda *a: seen.append(1))
     original_start = multiprocessing.process.BaseProcess.start
     try:
-        with tr._workers_ignore_ctrl_c():
+        with tr.workers_ignore_ctrl_c():
             handler = signal.getsignal(signal.SIGINT)
             parent, child = ctx.Pipe()
             proc = ctx.Process(target=_report_sigint_disposition, args=(child,))
@@ -223,12 +223,12 @@ def test_workers_start_ignoring_ctrl_c_while_the_main_process_keeps_its_handler(
 
 
 def test_a_closed_parallel_env_restarted_for_new_ranges_starts_workers_ignoring_ctrl_c():
-    """_Collection._apply_ranges restarts a closed ParallelEnv before it sets the ranges; the workers
+    """Collection._apply_ranges restarts a closed ParallelEnv before it sets the ranges; the workers
     it starts there ignore SIGINT like those of the first start."""
     import multiprocessing
     import types
 
-    from whipple_rl.trainers import trainer as tr
+    from whipple_rl.trainers import collection as tr
 
     ctx = multiprocessing.get_context("fork")
 
@@ -250,7 +250,7 @@ def test_a_closed_parallel_env_restarted_for_new_ranges_starts_workers_ignoring_
 
     env = _ClosedEnv()
     collection = types.SimpleNamespace(_pending_ranges="part 2", workers=2, env=env)
-    tr._Collection._apply_ranges(collection)
+    tr.Collection._apply_ranges(collection)
     assert env.ignores is True and env.ranges == "part 2" and collection._pending_ranges is None
 
 

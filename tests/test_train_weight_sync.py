@@ -5,7 +5,7 @@ import torch
 from whipple_rl.trainers.agent import STEER_LIMIT, build_sac
 from whipple_rl.trainers.presets import PRESETS
 from whipple_rl.trainers.standin import standin_config
-from whipple_rl.trainers.trainer import _Collection
+from whipple_rl.trainers.collection import Collection as _Collection
 
 
 def test_multiasync_workers_see_new_weights_only_after_sync(tmp_path):

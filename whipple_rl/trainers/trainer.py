@@ -1,28 +1,25 @@
-"""The SAC training loop with curriculum, validation, checkpoints and logs.
+"""The SAC training loop with curriculum, validation, checkpoints and logs (``train``).
 
-Collection: a TorchRL ``Collector`` over a ``ParallelEnv`` of ``preset.workers`` worker processes.
-``preset.collector`` picks how: "parallel" (collection and updates alternate), "thread" (the same
-collector in a background thread with its own actor copy) or "multiasync" (TorchRL
-``MultiAsyncCollector``: worker processes run env and policy and hand over whole batches while the
-main process learns; curriculum ranges reach them through ``sync.SharedCurriculum``). Learning: TorchRL ``SACLoss`` (twin Q, targets,
-automatic entropy tuning), ``SoftUpdate``, a ``ReplayBuffer`` (``LazyTensorStorage``, or
-``LazyMemmapStorage`` when the buffer is checkpointed).
+Read top to bottom: ``TrainConfig`` (everything a run needs), ``Trainer._setup`` (seeds, the
+validation env, SAC, curriculum, replay buffer, a resumed state), the state a checkpoint holds
+(``save_checkpoint``, ``_restore``), validation (``_do_validation``), one SAC update (``_update``)
+and the loop itself (``_run``): collect a batch, store it, make ``utd`` updates per step, follow the
+curriculum, validate when due, log, checkpoint; at the end export ``policy.pt``.
+
+Collection lives in ``trainers.collection`` (a TorchRL collector over ``preset.workers`` worker
+processes), the validation rides in ``trainers.validation``, the files of a run in
+``trainers.checkpoint``. Learning: TorchRL ``SACLoss`` (twin Q, targets, automatic entropy
+tuning), ``SoftUpdate``, a ``ReplayBuffer`` (``LazyTensorStorage``, or ``LazyMemmapStorage`` when the
+buffer is checkpointed).
 """
 from __future__ import annotations
 
-import copy
-import functools
 import json
 import math
-import os
-import queue
 import random
 import shutil
-import signal
-import threading
 import time
 import warnings
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -30,26 +27,17 @@ from typing import Any, Callable
 import numpy as np
 import torch
 from tensordict import TensorDict
-from tensordict.nn import TensorDictModule
 
 from . import checkpoint as ckpt
 from .augment import mirror_transitions
-from .agent import STEER_LIMIT, build_actor, build_sac, deterministic_actor, observation_scale, sac_update
-from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, ride_error, validation_success
+from .agent import STEER_LIMIT, build_sac, deterministic_actor, observation_scale, sac_update
+from .collection import REPLAY_KEYS, Collection, default_env_factory, sigint, workers_ignore_ctrl_c
+from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, validation_success
 from .presets import PRESETS, Preset
+from .validation import better_fallback, validation_errors
 
 EXIT_OK, EXIT_ERROR, EXIT_NAN = 0, 2, 3
-_KEEP_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
-              ("next", "terminated"), ("collector", "traj_ids")]
-_RB_KEYS = _KEEP_KEYS[:-1]
 VALIDATED_DIR = "validated"   # snapshots of successful validations after the curriculum end (keep_validated)
-
-
-def default_env_factory(settings: str, seed: int | None = None, **kwargs):
-    """``whipple_rl.envs.make_env`` (imported late)."""
-    from whipple_rl.envs import make_env
-
-    return make_env(settings, seed=seed, **kwargs)
 
 
 @dataclass
@@ -108,25 +96,6 @@ class _NaNLoss(RuntimeError):
     pass
 
 
-def _in_main_thread() -> bool:
-    return threading.current_thread() is threading.main_thread()
-
-
-@contextmanager
-def _sigint(handler):
-    """SIGINT handled by ``handler`` (a function or ``signal.SIG_IGN``) inside the block, the previous
-    handler restored after it; nothing changes outside the main thread (signal handlers can be set
-    nowhere else)."""
-    if not _in_main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
 def _ctrl_c_requests_stop(trainer: "Trainer"):
     """Ctrl-C (SIGINT) while training: the first sets ``trainer.stop_requested`` (the loop stops at
     its next batch, writes the checkpoint and exits 0), a second raises KeyboardInterrupt at once."""
@@ -138,185 +107,7 @@ def _ctrl_c_requests_stop(trainer: "Trainer"):
         print("\nCtrl-C: stopping after the current batch and writing a checkpoint "
               "(Ctrl-C again to stop at once)", flush=True)
 
-    return _sigint(handler)
-
-
-@contextmanager
-def _workers_ignore_ctrl_c():
-    """Worker processes started inside the block start with SIGINT ignored (inherited through fork
-    and exec; Python keeps an ignored SIGINT ignored), so that a Ctrl-C to the process group reaches
-    only the main process, which stops the workers itself. Without it the workers died first and the
-    main process could sit waiting for their data (one SIGINT out of four was swallowed that way).
-
-    SIGINT is ignored in this process only while each ``Process.start()`` runs (the fork, or fork
-    and exec), not for the whole block: the block also waits for the workers to build their envs,
-    seconds on a loaded machine, and a Ctrl-C in that wait must still reach the run's handler (it
-    was lost when the whole block ignored SIGINT)."""
-    import multiprocessing.process as mp_process
-
-    original = mp_process.BaseProcess.start
-
-    def start(process):
-        with _sigint(signal.SIG_IGN):   # no change outside the main thread (signal's rule)
-            return original(process)
-
-    mp_process.BaseProcess.start = start
-    try:
-        yield
-    finally:
-        mp_process.BaseProcess.start = original
-
-
-def _better_fallback(part: int, mean_error: float, best: dict | None) -> bool:
-    """Is a validation in ``part`` with ``mean_error`` a better fallback agent than ``best``? A later
-    curriculum part (harder ranges) wins; within a part the lower mean error."""
-    if best is None:
-        return True
-    best_part = int(best.get("validation_part", 1))
-    if part != best_part:
-        return part > best_part
-    return mean_error <= float(best["validation_error"])
-
-
-def _worker_env(factory, settings, seed, env_kwargs, shared=None, for_part=None, lerp=None):
-    """An env for a collector worker: only the keys learning needs leave it (less copying between
-    processes); with ``shared``, a ``CurriculumSync`` transform applies the published ranges."""
-    from torchrl.envs import Compose, SelectTransform, TransformedEnv
-
-    from .sync import CurriculumSync
-
-    env = factory(settings, seed=seed, **env_kwargs)
-    transforms = [SelectTransform("observation", "reward", "done", "terminated", "truncated")]
-    if shared is not None:
-        transforms.insert(0, CurriculumSync(shared, for_part, lerp))
-    return TransformedEnv(env, Compose(*transforms))
-
-
-class _Collection:
-    """Experience collection in one of the preset's modes ("parallel", "thread", "multiasync")."""
-
-    def __init__(self, cfg: TrainConfig, train_actor, actor_net_train, n_obs: int, seed_base: int,
-                 random_frames: int, out: Path, obs_scale=None) -> None:
-        p = cfg.preset
-        self.mode = p.collector
-        self.workers = p.workers
-        self.overlap = self.mode == "thread"
-        self.train_net = actor_net_train
-        self.wait_s = 0.0
-        self._pending_ranges = None
-        self._queue: queue.Queue = queue.Queue(maxsize=2)
-        self._stop = threading.Event()
-        self._thread = None
-        self.collector = None
-        self.env = None
-        factory = cfg.env_factory or default_env_factory
-        common = dict(frames_per_batch=p.frames_per_batch, total_frames=-1,
-                      init_random_frames=random_frames or None)
-        if self.mode == "multiasync":
-            from torchrl.collectors import MultiAsyncCollector
-
-            from .sync import SharedCurriculum
-
-            self.shared = SharedCurriculum(out / ".curriculum.shm", create=True)
-            fns = [functools.partial(_worker_env, factory, cfg.settings, seed_base + i, cfg.env_kwargs,
-                                     self.shared, cfg.for_part, cfg.lerp) for i in range(p.workers)]
-            from torchrl.weight_update import SharedMemWeightSyncScheme
-
-            # atomic: the workers copy new weights at sync_weights() (after each batch of updates)
-            # while no policy call runs, so a policy call never reads half of an optimizer step
-            schemes = {"policy": SharedMemWeightSyncScheme(atomic=True)}
-            self._make = lambda: MultiAsyncCollector(fns, train_actor, weight_sync_schemes=schemes, **common)
-            return
-        from torchrl.collectors import Collector
-        from torchrl.envs import ParallelEnv
-
-        fns = [functools.partial(_worker_env, factory, cfg.settings, seed_base + i, cfg.env_kwargs)
-               for i in range(p.workers)]
-        self.env = fns[0]() if p.workers == 1 else ParallelEnv(p.workers, fns, mp_start_method="spawn")
-        if self.overlap:  # the collector thread gets its own copy of the actor
-            policy, self.net = build_actor(n_obs, p.hidden, obs_scale=obs_scale)
-            self.net.load_state_dict(actor_net_train.state_dict())
-        else:
-            policy, self.net = train_actor, actor_net_train
-        self._make = lambda: Collector(self.env, policy, auto_register_policy_transforms=False, **common)
-
-    def start(self, ranges_spec) -> None:
-        self.set_ranges(ranges_spec)
-        if self.mode != "multiasync":
-            self._apply_ranges()
-        self.collector = self._make()
-        self._iter = iter(self.collector)
-        if self.overlap:
-            self._thread = threading.Thread(target=self._run, name="collector", daemon=True)
-            self._thread.start()
-
-    def set_ranges(self, spec) -> None:
-        """spec = (ranges object, (part_from, part_to, frac))."""
-        if self.mode == "multiasync":
-            a, b, frac = spec[1]
-            self.shared.publish(a, b, frac)
-            return
-        self._pending_ranges = spec[0]
-        if not self.overlap:
-            self._apply_ranges()
-
-    def _apply_ranges(self) -> None:
-        r, self._pending_ranges = self._pending_ranges, None
-        if r is not None:
-            if self.workers > 1 and getattr(self.env, "is_closed", False):
-                with _workers_ignore_ctrl_c():   # restarted workers must ignore Ctrl-C too
-                    self.env.start()
-            self.env.set_reset_ranges(r)
-
-    def sync_weights(self) -> None:
-        if self.mode == "multiasync":
-            self.collector.update_policy_weights_()
-        elif self.overlap:
-            with torch.no_grad():
-                for dst, src in zip(self.net.parameters(), self.train_net.parameters()):
-                    dst.copy_(src)
-
-    def _run(self) -> None:
-        try:
-            while not self._stop.is_set():
-                self._apply_ranges()
-                batch = next(self._iter).select(*_KEEP_KEYS).clone()
-                while not self._stop.is_set():
-                    try:
-                        self._queue.put(batch, timeout=0.2)
-                        break
-                    except queue.Full:
-                        continue
-        except BaseException as exc:  # hand it to the main thread
-            self._queue.put(exc)
-
-    def next_batch(self) -> TensorDict:
-        """The next batch, flattened to [frames] (time order within each trajectory)."""
-        t0 = time.perf_counter()
-        if self.overlap:
-            item = self._queue.get()
-            if isinstance(item, BaseException):
-                raise RuntimeError(f"collector thread failed: {item!r}") from item
-            batch = item
-        else:
-            batch = next(self._iter).select(*_KEEP_KEYS).clone()
-        self.wait_s += time.perf_counter() - t0
-        return batch.reshape(-1)
-
-    def close(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=30)
-        try:
-            if self.collector is not None:
-                self.collector.shutdown()
-        except Exception:
-            pass
-        try:
-            if self.env is not None and not getattr(self.env, "is_closed", True):
-                self.env.close()
-        except Exception:
-            pass
+    return sigint(handler)
 
 
 class Trainer:
@@ -420,7 +211,7 @@ class Trainer:
 
     def _store(self, batch: TensorDict) -> None:
         """Add the batch's transitions (and their mirror images with mirror_augment) to the buffer."""
-        data = batch.select(*_RB_KEYS)
+        data = batch.select(*REPLAY_KEYS)
         if self._mirror_signs is not None:
             data = torch.cat([data.reshape(-1), mirror_transitions(data, self._mirror_signs).reshape(-1)])
         self.rb.extend(data)
@@ -617,17 +408,9 @@ class Trainer:
         cfg = self.cfg
         t0 = time.perf_counter()
         self.det.net.load_state_dict(self.sac.actor_net.state_dict())
-        policy = TensorDictModule(self.det, in_keys=["observation"], out_keys=["action"])
         self.val_env.set_reset_ranges(self.curriculum.ranges(self.steps))
-        errors = []
-        with torch.no_grad():
-            for _ in range(cfg.val_rides):
-                roll = self.val_env.rollout(cfg.val_ride_steps, policy=policy, break_when_any_done=True)
-                failed = bool(roll["next", "terminated"].any())
-                dist = roll["next", cfg.distance_key].reshape(-1).numpy()
-                errors.append(ride_error(dist, failed, cfg.eta_y))
-                if cfg.val_early_stop and not validation_success(errors[-1:], cfg.eta_e):
-                    break
+        errors = validation_errors(self.val_env, self.det, cfg.val_rides, cfg.val_ride_steps, cfg.distance_key,
+                                   cfg.eta_y, cfg.eta_e, early_stop=cfg.val_early_stop)
         self.time_validation_s += time.perf_counter() - t0
         return errors
 
@@ -646,7 +429,7 @@ class Trainer:
                 folder = self.out / VALIDATED_DIR
                 folder.mkdir(exist_ok=True)
                 ckpt.atomic_torch_save(self.deployed, folder / f"step-{self.steps:09d}.pt")
-        if not self.curriculum.complete and _better_fallback(part, mean_e, self.best):
+        if not self.curriculum.complete and better_fallback(part, mean_e, self.best):
             self.best = self._record("best_validation_curriculum_incomplete", self.steps, mean_e, False)
             self.best["validation_part"] = part
         self._log({"validation/mean_error": mean_e, "validation/rides": len(errors),
@@ -668,6 +451,7 @@ class Trainer:
         self._loss_acc.append(tuple(float(out[k].detach()) for k in ("loss_actor", "loss_qvalue", "loss_alpha",
                                                                         "alpha")))
 
+    # -- the loop's bookkeeping: episodes, curriculum ranges, log points ------------------------
     def _track(self, batch: TensorDict) -> None:
         """Episode statistics and failure-free runs, per trajectory id (a failure ends a trajectory,
         so its length so far is its failure-free run)."""
@@ -702,6 +486,43 @@ class Trainer:
             return c.ranges(st), (c.part - 1, c.part, c.widen_fraction(st))
         return c.ranges(st), (c.part, c.part, 1.0)
 
+    def _follow_ranges(self, ranges_key):
+        """Hand the collection new reset ranges when the curriculum's ranges changed since
+        ``ranges_key``; returns the current key."""
+        key = self.curriculum.ranges_key(self.steps)
+        if key != ranges_key:
+            self.collection.set_ranges(self._ranges_spec())
+        return key
+
+    def _log_progress(self, batch: TensorDict, bar) -> None:
+        """A log point: rates since the last one, episode and loss means, the bar's postfix, and with
+        the bar off a status line at most every ``status_every_s`` seconds."""
+        cfg = self.cfg
+        now = time.perf_counter()
+        last_t, last_steps, last_updates = self._last_log
+        dt = max(1e-9, now - last_t)
+        vals = {"env_steps_per_s": (self.steps - last_steps) / dt,
+                "updates_per_s": (self.updates - last_updates) / dt,
+                "curriculum/part": self.curriculum.part,
+                "buffer_size": len(self.rb)}
+        if self._ep_done_rewards:
+            vals["episode/reward"] = float(np.mean(self._ep_done_rewards))
+            vals["episode/length"] = float(np.mean(self._ep_done_lens))
+            self._ep_done_rewards, self._ep_done_lens = [], []
+        vals["reward/mean_step"] = float(batch["next", "reward"].mean())
+        if self._loss_acc:
+            a = np.mean(np.asarray(self._loss_acc), axis=0)
+            vals.update({"loss/actor": a[0], "loss/qvalue": a[1], "loss/alpha": a[2], "alpha": a[3]})
+            self._loss_acc = []
+        self._log(vals)
+        self._last_log = (now, self.steps, self.updates)
+        bar.set_postfix(part=self.curriculum.part, val_e=self._last_val, sps=round(vals["env_steps_per_s"]),
+                        ups=round(vals["updates_per_s"]), refresh=False)
+        if (not cfg.progress and cfg.status_every_s is not None
+                and now - self._last_status_t >= cfg.status_every_s):
+            print(self.status_line(vals), flush=True)
+            self._last_status_t = now
+
     # -- the loop -------------------------------------------------------------------------------
     def run(self) -> TrainResult:
         with _ctrl_c_requests_stop(self):
@@ -716,25 +537,26 @@ class Trainer:
         self._last_val = self.validations[-1]["mean_error"] if self.validations else None
         random_frames = 0 if self.steps > 0 else p.init_random_frames
         seed_base = (cfg.seed * 100_003 + self.steps) % (2**31 - p.workers)
-        self.collection = _Collection(cfg, self.sac.actor, self.sac.actor_net, self.n_obs, seed_base,
-                                      random_frames, self.out, self.obs_scale)
+        self.collection = Collection(cfg, self.sac.actor, self.sac.actor_net, self.n_obs, seed_base,
+                                     random_frames, self.out, self.obs_scale)
         self._loss_acc: list[tuple] = []
         credit = 0.0
         next_ckpt = (self.steps // cfg.checkpoint_every + 1) * cfg.checkpoint_every
         next_log = self.steps + cfg.log_every
-        last_log_t, last_log_steps, last_log_updates = time.perf_counter(), self.steps, self.updates
-        last_status_t = last_log_t
+        self._last_log = (time.perf_counter(), self.steps, self.updates)
+        self._last_status_t = self._last_log[0]
         bar = tqdm(total=cfg.total_steps, initial=self.steps, disable=not cfg.progress, unit="step",
                    dynamic_ncols=True, mininterval=1.0, desc=f"{cfg.settings} s{cfg.seed}")
         status, code = "done", EXIT_OK
         ranges_key = self.curriculum.ranges_key(self.steps)
         try:
             if self.steps < cfg.total_steps:
-                with _workers_ignore_ctrl_c():
+                with workers_ignore_ctrl_c():
                     self.collection.start(self._ranges_spec())
             while self.steps < cfg.total_steps:
                 if self.stop_requested:
                     raise KeyboardInterrupt
+                # collect a batch and store it
                 batch = self.collection.next_batch()
                 n = batch.numel()
                 self.steps += n
@@ -742,6 +564,7 @@ class Trainer:
                 bar.update(n)
                 self._store(batch)
                 self._track(batch)
+                # learn: utd updates per environment step, then the collector's actor gets the weights
                 if self._learning_allowed():
                     credit += n * p.utd
                     t0 = time.perf_counter()
@@ -750,45 +573,18 @@ class Trainer:
                         credit -= 1.0
                     self.time_update_s += time.perf_counter() - t0
                     self.collection.sync_weights()
-                key = self.curriculum.ranges_key(self.steps)
-                if key != ranges_key:
-                    ranges_key = key
-                    self.collection.set_ranges(self._ranges_spec())
+                # follow the curriculum; validate when due (a validation can move the curriculum)
+                ranges_key = self._follow_ranges(ranges_key)
                 self.schedule.min_gap = self._validation_gap()
                 if self.schedule.due(self.steps, self.curriculum.widening(self.steps)):
                     self._do_validation()
-                    key = self.curriculum.ranges_key(self.steps)
-                    if key != ranges_key:
-                        ranges_key = key
-                        self.collection.set_ranges(self._ranges_spec())
+                    ranges_key = self._follow_ranges(ranges_key)
                 for cb in self.callbacks:
                     cb(self)
+                # log and checkpoint
                 if self.steps >= next_log:
-                    now = time.perf_counter()
-                    dt = max(1e-9, now - last_log_t)
-                    vals = {"env_steps_per_s": (self.steps - last_log_steps) / dt,
-                            "updates_per_s": (self.updates - last_log_updates) / dt,
-                            "curriculum/part": self.curriculum.part,
-                            "buffer_size": len(self.rb)}
-                    if self._ep_done_rewards:
-                        vals["episode/reward"] = float(np.mean(self._ep_done_rewards))
-                        vals["episode/length"] = float(np.mean(self._ep_done_lens))
-                        self._ep_done_rewards, self._ep_done_lens = [], []
-                    vals["reward/mean_step"] = float(batch["next", "reward"].mean())
-                    if self._loss_acc:
-                        a = np.mean(np.asarray(self._loss_acc), axis=0)
-                        vals.update({"loss/actor": a[0], "loss/qvalue": a[1], "loss/alpha": a[2], "alpha": a[3]})
-                        self._loss_acc = []
-                    self._log(vals)
-                    last_log_t, last_log_steps, last_log_updates = now, self.steps, self.updates
+                    self._log_progress(batch, bar)
                     next_log = self.steps + cfg.log_every
-                    bar.set_postfix(part=self.curriculum.part, val_e=self._last_val,
-                                    sps=round(vals["env_steps_per_s"]), ups=round(vals["updates_per_s"]),
-                                    refresh=False)
-                    if (not cfg.progress and cfg.status_every_s is not None
-                            and now - last_status_t >= cfg.status_every_s):
-                        print(self.status_line(vals), flush=True)
-                        last_status_t = now
                 if self.steps >= next_ckpt:
                     self.save_checkpoint()
                     next_ckpt = (self.steps // cfg.checkpoint_every + 1) * cfg.checkpoint_every
@@ -814,18 +610,13 @@ class Trainer:
         return TrainResult(status, code, summary)
 
     def _export(self) -> None:
-        from whipple_rl.policy_file import export_policy
-
-        rec = self._deployed_for_export()
-        module = deterministic_actor(rec["n_obs"], tuple(rec["hidden"]), rec["net_state"], rec["limit"])
-        meta = {k: v for k, v in rec.items() if k not in ("net_state", "format", "version")}
-        meta["training_steps"] = self.steps
-        meta["training_wall_seconds"] = round(self.wall_seconds(), 1)
-        meta["steps_to_curriculum_end"] = self.curriculum.state.steps_to_end
+        """Write the deployed actor to ``OUT/policy.pt`` (a failed export warns; the run is kept)."""
+        meta = {"training_steps": self.steps, "training_wall_seconds": round(self.wall_seconds(), 1),
+                "steps_to_curriculum_end": self.curriculum.state.steps_to_end}
         if self.cfg.command:
             meta["command"] = self.cfg.command
         try:
-            export_policy(module, self.cfg.settings, self.out / "policy.pt", meta)
+            ckpt.export_deployed(self._deployed_for_export(), self.cfg.settings, self.out / "policy.pt", meta)
         except Exception as exc:  # export problems must not lose the run
             print(f"warning: export of policy.pt failed: {exc}")
 
