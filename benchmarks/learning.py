@@ -13,7 +13,8 @@ Re-running the same command skips seeds whose budget is spent and resumes an int
 its checkpoint (with its replay buffer unless ``--no-save-buffer``); a larger budget continues
 finished seeds. After training, each seed's deployed agent (``policy.pt``) and, with
 ``--keep-validated``, its validated snapshots are ridden on the benchmark path and the random paths
-(``whipple_rl.evaluation.learning``); results go to ``OUT/learning.json`` and the figures
+(``whipple_rl.evaluation.learning``); results go to ``OUT/learning.json`` (its table per seed in
+``OUT/learning.md``) and the figures
 ``OUT/T_benchmark.png``, ``OUT/T_random.png`` and ``OUT/validation_minutes.png``. The rides of a run
 are cached in ``OUT/<run>/learning-eval.json``, so an interrupted evaluation also resumes.
 See docs/learning-benchmark.md.
@@ -40,6 +41,7 @@ RESERVED_TRAIN_FIELDS = {"settings": "--settings", "seed": "--seeds", "total_ste
 RUN_RECORD = "benchmark.json"        # in each run folder: what the run was started with
 EVAL_CACHE = "learning-eval.json"    # in each run folder: its rides (resumable evaluation)
 RESULTS = "learning.json"
+TABLE = "learning.md"                # the per-seed table of learning.json, in Markdown
 
 
 class BenchmarkInterrupted(Exception):
@@ -291,12 +293,14 @@ def baseline_record(out: Path, name: str, settings: str, plan, workers: int | No
 
 
 def write_results(out: Path, records: list, plan, config: dict, baseline: dict | None) -> None:
-    from whipple_rl.evaluation.learning import assemble, plot_T_per_seed, plot_validation_over_minutes
+    from whipple_rl.evaluation.learning import (assemble, markdown_table, plot_T_per_seed,
+                                                plot_validation_over_minutes)
 
     data = assemble(records, plan, config, baseline)
     tmp = out / (RESULTS + ".tmp")
     tmp.write_text(json.dumps(data, indent=1))
     tmp.replace(out / RESULTS)
+    (out / TABLE).write_text(markdown_table(data) + "\n")
     plot_T_per_seed(records, baseline, out)
     plot_validation_over_minutes(records, out / "validation_minutes.png")
 
@@ -396,8 +400,10 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     if not args.no_eval:
         met = sum(r["first_meeting_paper"] is not None for r in records)
+        if records:
+            print((out / TABLE).read_text(), flush=True)
         say(f"done: {met} of {len(records)} seed(s) reached an agent at the paper's level; "
-            f"{out / RESULTS}, {out / 'T_benchmark.png'}, {out / 'validation_minutes.png'}")
+            f"{out / RESULTS}, {out / TABLE}, {out / 'T_benchmark.png'}, {out / 'validation_minutes.png'}")
     return EXIT_OK
 
 

@@ -283,6 +283,9 @@ def test_learning_json_from_a_fake_run_folder(tmp_path, monkeypatch):
     data = json.loads((tmp_path / "learning.json").read_text())
     assert data["summary"] == {"seeds": 1, "seeds_meeting_paper": 1, "seeds_curriculum_complete": 1}
     assert data["thresholds"]["benchmark_mean_distance_m"] == 0.09 and data["seeds"][0]["seed"] == 0
+    table = (tmp_path / "learning.md").read_text().splitlines()
+    assert len(table) == 3 and table[2].startswith("| 0 | 20,000 steps, 10.0 min | 12,000 (~6.0 min) | "
+                                                   "18,000 (9.5 min) (validated) | 0.050 / 0.300 | 0/2, 0/4 |")
     for png in ("T_benchmark.png", "T_random.png", "validation_minutes.png"):
         assert (tmp_path / png).stat().st_size > 1000
     # a second evaluation rides nothing: the cache in the run folder answers

@@ -399,6 +399,38 @@ def assemble(records: Sequence[Mapping], plan: EvaluationPlan, config: Mapping,
     }
 
 
+def markdown_table(data: Mapping) -> str:
+    """One row per seed of learning.json ``data`` as a Markdown table (for docs/results.md): steps and
+    minutes to the curriculum's end and to the first agent at the paper's level (``~``: approximate
+    minutes), the deployed agent's worst mean and max distance on the benchmark path (m), its failed
+    rides, and the rates."""
+    def when(d):
+        if not d or d.get("steps") is None:
+            return "-"
+        m = d.get("minutes")
+        return f"{d['steps']:,} ({'~' if d.get('minutes_approximate') else ''}{m:.1f} min)" if m is not None \
+            else f"{d['steps']:,}"
+
+    def worst(points, key):
+        vals = [p[key] for p in points if p.get(key) is not None]
+        return f"{max(vals):.3f}" if vals else "-"
+
+    lines = ["| seed | run | curriculum end | first agent at the paper's level | deployed: worst mean / max "
+             "distance, benchmark (m) | failed rides: benchmark, random | env steps/s, updates/s |",
+             "|---|---|---|---|---|---|---|"]
+    for r in data.get("seeds", []):
+        dep = r["deployed"]
+        first = r.get("first_meeting_paper")
+        src = f" ({first['source']})" if first else ""
+        lines.append(
+            f"| {r['seed']} | {r['steps']:,} steps, {r['minutes']:.1f} min | {when(r['curriculum_end'])} | "
+            f"{when(first)}{src} | {worst(dep['T_benchmark'], 'mean_distance')} / "
+            f"{worst(dep['T_benchmark'], 'max_distance')} | {dep['benchmark_failures']}/{len(dep['T_benchmark'])}, "
+            f"{dep['random_failures']}/{dep['random_rides']} | "
+            f"{r.get('env_steps_per_s_run') or 0:.0f}, {r.get('updates_per_s_run') or 0:.0f} |")
+    return "\n".join(lines)
+
+
 # -- figures ----------------------------------------------------------------------------------
 def plot_T_per_seed(records: Sequence[Mapping], baseline: Mapping | None, out_dir: str | Path) -> list[Path]:
     """T(v) per seed's deployed agent beside the baseline, one PNG per path kind
@@ -464,7 +496,8 @@ def plot_validation_over_minutes(records: Sequence[Mapping], out: str | Path) ->
 
 __all__ = [
     "EvaluationPlan", "PAPER_MAX_DISTANCE", "PAPER_MEAN_DISTANCE", "PAPER_RANDOM_FAILURES", "PAPER_SPEEDS",
-    "PaperVerdict", "assemble", "check_budget", "evaluate_policy", "first_meeting_snapshot", "minimum_budget",
+    "PaperVerdict", "assemble", "check_budget", "evaluate_policy", "first_meeting_snapshot", "markdown_table",
+    "minimum_budget",
     "minutes_at_step", "paper_verdict", "per_speed", "plot_T_per_seed", "plot_validation_over_minutes",
     "read_summary", "run_record", "validated_snapshots", "validation_curve",
 ]
