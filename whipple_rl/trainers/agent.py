@@ -100,9 +100,12 @@ def build_actor(n_obs: int, hidden: tuple[int, ...], limit: float = STEER_LIMIT,
     return actor, net
 
 
-def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=None) -> SACParts:
+def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=None,
+              fused: bool = False) -> SACParts:
     """All SAC parts for observations of length ``n_obs`` and hyper-parameters ``preset``; with
-    ``obs_scale`` (see ``observation_scale``) actor and critics scale their observation input."""
+    ``obs_scale`` (see ``observation_scale``) actor and critics scale their observation input.
+    ``fused=True`` makes the three Adam optimisers PyTorch's fused implementation (one kernel per
+    step instead of a loop over the parameters; the same Adam to float tolerance)."""
     actor, net = build_actor(n_obs, preset.hidden, limit, obs_scale)
     q_net = _mlp(n_obs + 1, 1, preset.hidden) if obs_scale is None else ScaledQ(n_obs, preset.hidden, obs_scale)
     qvalue = ValueOperator(q_net, in_keys=["observation", "action"], out_keys=["state_action_value"])
@@ -113,20 +116,24 @@ def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=
                    action_spec=actor.spec, target_entropy="auto", delay_qvalue=True)
     loss.make_value_estimator(gamma=preset.gamma)
     updater = SoftUpdate(loss, tau=preset.tau)
-    optim_actor = torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), lr=preset.lr)
-    optim_critic = torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), lr=preset.lr)
-    optim_alpha = torch.optim.Adam([loss.log_alpha], lr=preset.lr)
+    adam = {"lr": preset.lr, "fused": True} if fused else {"lr": preset.lr}
+    optim_actor = torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), **adam)
+    optim_critic = torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), **adam)
+    optim_alpha = torch.optim.Adam([loss.log_alpha], **adam)
     return SACParts(actor, loss, updater, optim_actor, optim_critic, optim_alpha, net)
 
 
-def sac_update(sac: SACParts, sample, on_nonfinite=None, update_actor: bool = True):
+def sac_update(sac: SACParts, sample, on_nonfinite=None, update_actor: bool = True, loss_fn=None):
     """One SAC update on ``sample``: losses, one step of the three optimisers, soft target update.
+
+    ``loss_fn`` computes the losses (default: ``sac.loss``, TorchRL's eager ``SACLoss``; the trainer
+    passes a ``CompiledSACLoss`` of the same loss).
 
     ``on_nonfinite(out)`` is called (and should raise) when the total loss is not finite, before any
     parameter changes. With ``update_actor=False`` only the critics learn (actor and entropy
     coefficient are held: a critic warm-up for a trained actor). Returns the loss tensordict
     (loss_actor, loss_qvalue, loss_alpha, alpha, ...)."""
-    out = sac.loss(sample)
+    out = (sac.loss if loss_fn is None else loss_fn)(sample)
     total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
     if on_nonfinite is not None and not torch.isfinite(total.detach()):
         on_nonfinite(out)
