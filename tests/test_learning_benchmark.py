@@ -348,3 +348,16 @@ def test_end_to_end_tiny_run_and_resume(tmp_path, capsys):
     assert cli.main(base + ["--steps", "600"]) == 0          # a larger budget resumes the run
     assert json.loads((out / "learning.json").read_text())["seeds"][0]["steps"] == 600
     assert time.perf_counter() - t0 < 300
+
+
+@pytest.mark.slow
+def test_end_to_end_minutes_budget_stops_the_run_and_counts_it_finished(tmp_path, capsys):
+    out = tmp_path / "lb"
+    argv = ["--standin-env", "--seeds", "0", "--minutes", "0.1", "--out", str(out), "--no-eval", "--no-progress",
+            "--no-save-buffer"] + TINY
+    assert cli.main(argv) == 0
+    s = json.loads((out / "prop-fast-s0" / "summary.json").read_text())
+    assert s["status"] == "interrupted" and s["wall_seconds"] >= 6.0 and 0 < s["steps"] < cli.DEFAULT_MAX_STEPS
+    assert "run time budget (0.1 min) spent" in capsys.readouterr().out
+    assert cli.main(argv) == 0
+    assert "budget spent, not training" in capsys.readouterr().out
