@@ -11,8 +11,9 @@ import math
 import numpy as np
 import torch
 from tensordict import TensorDictBase
-from torchrl.data import Unbounded
 from torchrl.envs.transforms import Transform
+
+from ._common import find_base_env, unbounded
 
 #: entries of q (the base env's minimal coordinates) that ``PathRelativeState`` keeps
 KEPT = [3, 4, 7, 8]   # roll, steer, roll_rate, steer_rate
@@ -22,21 +23,6 @@ YAW = 2
 def wrap_angle(angle):
     """``angle`` (rad, float or array) wrapped to (-pi, pi]."""
     return math.pi - (math.pi - angle) % (2.0 * math.pi)
-
-
-def path_of(transform: Transform):
-    """The path (``whipple_rl.paths.Path``) of the base env that ``transform`` is attached to.
-
-    RuntimeError when the transform is not attached to an env with a ``path`` (e.g. applied to
-    replay-buffer data, where no path is known)."""
-    env = transform.container
-    while env is not None and hasattr(env, "base_env"):
-        env = env.base_env
-    path = getattr(env, "path", None)
-    if path is None:
-        raise RuntimeError(f"{type(transform).__name__} needs the path of its environment; attach it "
-                           "to a TransformedEnv whose base env has a `path` attribute")
-    return path
 
 
 class PathRelativeState(Transform):
@@ -56,7 +42,7 @@ class PathRelativeState(Transform):
         q = next_tensordict.get("q")
         qn = q.numpy(force=True).astype(float)
         s0 = next_tensordict.get("path_s").numpy(force=True).astype(float)      # (..., 1)
-        path = path_of(self)
+        path = find_base_env(self).path
         heading = np.asarray(path.heading(s0), dtype=float).reshape(s0.shape)
         p0 = np.asarray(path.position(s0[..., 0]), dtype=float).reshape(*s0.shape[:-1], 2)
         d = next_tensordict.get("rear_contact").numpy(force=True) - p0          # P - P_P0 in G
@@ -74,6 +60,5 @@ class PathRelativeState(Transform):
 
     def transform_observation_spec(self, observation_spec):
         like = observation_spec["q"]
-        observation_spec[self.out_keys[0]] = Unbounded(shape=(*like.shape[:-1], 7), dtype=like.dtype,
-                                                       device=like.device)
+        observation_spec[self.out_keys[0]] = unbounded(7, like.dtype, like=like)
         return observation_spec
