@@ -99,3 +99,74 @@ def test_missing_file_and_unknown_suffix(tmp_path):
         load_path_file(tmp_path / "nope.json")
     with pytest.raises(ValueError, match=r"\.json.*\.csv"):
         load_path_file(write(tmp_path, "p.yaml", "elements: []"))
+
+
+# ---------------------------------------------------------------------------- --path FILE on the commands
+def test_ride_and_plot_rides_a_path_file(tmp_path):
+    from whipple_rl.evaluation.cli_ride import ride_and_plot
+    from whipple_rl.evaluation.simple_policy import SteerIntoLeanPolicy
+
+    f = write(tmp_path, "mine.json", {"elements": [{"type": "line", "length": 6.0},
+                                                  {"type": "arc", "radius": 20.0, "angle": 0.3}]})
+    summary = ride_and_plot(SteerIntoLeanPolicy(), str(f), 4.0, tmp_path / "out", label="lean")
+    assert summary["path"] == "mine.json"
+    assert summary["path_length_m"] == pytest.approx(6.0 + 20.0 * 0.3)
+    assert summary["completed"] and not summary["failed"]   # ridden to the end of the open path
+    assert summary["ride_time_s"] == pytest.approx(summary["path_length_m"] / 4.0, abs=0.3)
+
+
+@pytest.mark.parametrize("command", [
+    ["ride", "--policy", "lqr"],
+    ["evaluate", "--policy", "lqr", "--speeds", "4", "--workers", "1", "--no-progress"],
+    ["explain", "--policy", "lqr"],
+    ["robustness", "--policy", "lqr", "--quick"],
+])
+def test_bad_path_file_is_reported_and_nothing_is_ridden(tmp_path, capsys, command):
+    from whipple_rl.cli import main
+
+    bad = write(tmp_path, "bad.json", {"elements": [{"type": "line", "length": 5.0}, {"type": "spiral"}]})
+    out = tmp_path / "out"
+    assert main(command + ["--path", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert str(bad) in err and "elements[1]" in err and "'type'" in err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_evaluate_on_a_path_file(tmp_path):
+    from whipple_rl.evaluation.cli_evaluate import evaluate
+
+    f = write(tmp_path, "short.csv", "x,y\n0,0\n5,0.2\n10,0\n")
+    metrics = evaluate(["lqr"], "4", "benchmark,random", tmp_path / "ev", workers=1, progress=False,
+                       path_file=str(f))
+    assert metrics["paths"] == ["short"] and metrics["path_file"] == str(f)
+    (row,) = metrics["results"]
+    assert row["path"] == "short" and row["speed"] == 4.0 and not row["failed"] and row["mean_distance"] < 0.1
+    assert (tmp_path / "ev" / "T_over_speed_short.png").is_file()
+
+
+def test_explain_recorded_observations(tmp_path, capsys):
+    from whipple_rl.cli import main
+    from whipple_rl.explain.cli_explain import load_observations
+    from whipple_rl.settings import feature_names
+
+    names = feature_names("prop")
+    rng = np.random.default_rng(0)
+    X = rng.normal(0.0, 0.05, size=(12, len(names))).astype(np.float32)
+    X[:, names.index("theta_F_rate")] = 4.0 / 0.35   # 4 m/s: inside the LQR's speed schedule
+    np.save(tmp_path / "obs.npy", X)
+    out = tmp_path / "ex"
+    code = main(["explain", "--policy", "lqr", "--observations", str(tmp_path / "obs.npy"), "--max-evals", "40",
+                 "--n-background", "6", "--out", str(out), "--json"])
+    assert code == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["n_observations"] == 12 and {r["feature"] for r in record["ranking"]} == set(names)
+    assert (out / "shap_beeswarm.png").is_file()
+    csv = tmp_path / "obs.csv"
+    csv.write_text(",".join(names) + "\n" + "\n".join(",".join(f"{v:.5f}" for v in row) for row in X))
+    np.testing.assert_allclose(load_observations(csv, names), X, atol=1e-5)
+    csv.write_text("a,b\n1,2\n")
+    with pytest.raises(ValueError, match="header"):
+        load_observations(csv, names)
+    np.save(tmp_path / "short.npy", X[:, :3])
+    with pytest.raises(ValueError, match=r"short.npy.*shape"):
+        load_observations(tmp_path / "short.npy", names)

@@ -1,6 +1,7 @@
 """``whipple-rl evaluate``: speed sweeps of one or more policies, metrics.json and the T(v) figures.
 
     whipple-rl evaluate --policy P[,P2,...] --paths benchmark,random --speeds 2:7:0.25 --out DIR [--json]
+    whipple-rl evaluate --policy P[,P2,...] --path FILE --speeds 2:7:0.25 --out DIR   (your own path)
 """
 from __future__ import annotations
 
@@ -19,6 +20,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--speeds", default="2:7:0.25",
                         help="speeds in m/s: start:stop:step (inclusive) or v1,v2,... in (0, 10] "
                              "(default: 2:7:0.25, the paper's 21 speeds)")
+    parser.add_argument("--path", default=None, metavar="FILE",
+                        help="ride your own path (instead of --paths) at every speed, to its end (once around if "
+                             "closed): a .json file of elements or a .csv of waypoints x, y in m")
     parser.add_argument("--out", default="whipple-rl-eval", help="output folder (default: ./whipple-rl-eval)")
     parser.add_argument("--json", action="store_true", help="also print metrics.json to stdout")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random paths (default: 0)")
@@ -31,8 +35,11 @@ def add_arguments(parser) -> None:
 
 
 def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=30.0, workers=None,
-             settings=None, figures=True, progress=True, labels=None) -> dict:
-    """Run the sweep and write ``out/metrics.json`` (and figures); returns the metrics object."""
+             settings=None, figures=True, progress=True, labels=None, path_file=None) -> dict:
+    """Run the sweep and write ``out/metrics.json`` (and figures); returns the metrics object.
+
+    path_file: ride this path file (``whipple_rl.paths.files.load_path_file``) instead of ``paths``.
+    """
     from pathlib import Path
 
     import whipple_rl
@@ -41,7 +48,14 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
     from whipple_rl.explain.policies import load_policy
 
     speeds = parse_speeds(speeds)
-    paths = parse_path_kinds(paths)
+    custom_path = None
+    if path_file is not None:   # read (and checked) before any ride
+        from whipple_rl.paths.files import load_path_file
+
+        custom_path = load_path_file(path_file)
+        paths = [safe_name(Path(path_file).stem)]
+    else:
+        paths = parse_path_kinds(paths)
     labels = labels or unique_labels(list(policies))
     # load once here: bad names, foreign files and layout mismatches fail before any ride
     described = []
@@ -50,8 +64,11 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
         described.append({"label": label, "spec": str(spec), "settings": policy.settings,
                           "feature_names": list(policy.feature_names)})
     start = time.perf_counter()
-    rows = sweep(list(policies), speeds, paths, labels=labels, seed=seed, n_random=n_random, settings=settings,
-                 workers=workers, progress=progress, random_duration=random_duration)
+    if custom_path is None:
+        rows = sweep(list(policies), speeds, paths, labels=labels, seed=seed, n_random=n_random, settings=settings,
+                     workers=workers, progress=progress, random_duration=random_duration)
+    else:
+        rows = _custom_path_rows(policies, labels, custom_path, paths[0], speeds, settings, workers, progress)
     wall = time.perf_counter() - start
     rows = rows_without_results(rows)
     from whipple_rl.explain.policies import baseline_name
@@ -73,7 +90,7 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
                           for a in aggregate_T(rows, policies=members)],
         "summary": policy_summary(rows),
         "policies": described,
-        "speeds": speeds, "paths": paths, "seed": seed, "n_random": n_random, "random_duration_s": random_duration,
+        "speeds": speeds, "paths": paths, "path_file": None if path_file is None else str(path_file), "seed": seed, "n_random": n_random, "random_duration_s": random_duration,
         "settings": settings, "library_version": whipple_rl.__version__, "wall_time_s": round(wall, 3),
         "units": {"speed": "m/s", "distance": "m"}, "figures": [],
     }
@@ -85,6 +102,19 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
         metrics["figures"] = [str(p) for p in written]
     write_json(metrics, out / "metrics.json")
     return metrics
+
+
+def _custom_path_rows(policies, labels, path, name, speeds, settings, workers, progress) -> list[dict]:
+    """Every policy at every speed on ``path`` (the robustness suite's nominal rides), as sweep rows."""
+    from whipple_rl.evaluation.robustness import RidePlan, run_suite
+
+    plan = RidePlan(benchmark_speeds=tuple(speeds), benchmark_duration=None, path=path, path_name=name)
+    record = run_suite(list(policies), labels=labels, plan=plan, families=[], settings=settings, workers=workers,
+                       progress=progress)
+    return [{"path": name, "speed": r["speed"], "policy": r["policy"], "mean_distance": r["mean_distance"],
+             "max_distance": r["max_distance"], "failed": r["failed"], "failure_reason": r["message"],
+             "steps": r["steps"], "ride_time_s": r["ride_time_s"], "wall_time_s": r["wall_time_s"]}
+            for r in record["rides"]]
 
 
 def write_sweep_figures(rows, out, labels, paths, by_settings=None, agents=None):
@@ -136,7 +166,7 @@ def run(args) -> int:
         policies = split_policy_list(args.policy)
         metrics = evaluate(policies, args.speeds, args.paths, args.out, seed=args.seed, n_random=args.n_random,
                            random_duration=args.random_duration, workers=args.workers, settings=args.settings,
-                           figures=not args.no_figures, progress=not args.no_progress)
+                           figures=not args.no_figures, progress=not args.no_progress, path_file=args.path)
     except (ValueError, FileNotFoundError, NotImplementedError, ImportError) as exc:
         return fail(str(exc))
     if args.json:

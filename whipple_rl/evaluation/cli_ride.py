@@ -1,7 +1,9 @@
 """``whipple-rl ride``: one ride with its figures (and optionally a GIF and an Exudyn solution file), and
 its mean and max distance per segment of the path (``RideResult.segment_metrics``).
 
-    whipple-rl ride --policy P --path benchmark --speed 4 --out DIR [--animate] [--exudyn-solution]
+    whipple-rl ride --policy P --path benchmark|random|FILE --speed 4 --out DIR [--animate] [--exudyn-solution]
+
+FILE: your own path, a .json file of elements or a .csv of waypoints (``whipple_rl.paths.files``).
 """
 from __future__ import annotations
 
@@ -13,9 +15,10 @@ from whipple_rl.evaluation._cli import add_policy_argument, eprint, fail, to_jso
 
 def add_arguments(parser) -> None:
     add_policy_argument(parser)
-    parser.add_argument("--path", default="benchmark", choices=("benchmark", "random"),
-                        help="benchmark (once around) or random (a random path of curriculum part 4 from the "
-                             "origin, --seed) (default: benchmark)")
+    parser.add_argument("--path", default="benchmark",
+                        help="benchmark (once around), random (a random path of curriculum part 4 from the "
+                             "origin, --seed) or FILE: a .json file of elements or a .csv of waypoints x, y in m, "
+                             "ridden to its end (once around if closed) (default: benchmark)")
     parser.add_argument("--speed", default="4", help="forward speed in m/s, in (0, 10] (default: 4)")
     parser.add_argument("--duration", type=float, default=None,
                         help="ride time in s (default: once around the benchmark path; 30 s on a random path)")
@@ -45,14 +48,20 @@ def ride_and_plot(policy, path_kind, speed, out, duration=None, seed=0, animate=
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if path_kind == "benchmark":
-        path = benchmark_path()
+        path, path_name = benchmark_path(), "benchmark"
     elif path_kind == "random":
         duration = RANDOM_DURATION if duration is None else duration
-        path = random_eval_path(seed, 0, 0, duration=duration, max_speed=max(7.0, speed))
+        path, path_name = random_eval_path(seed, 0, 0, duration=duration, max_speed=max(7.0, speed)), "random"
+    elif isinstance(path_kind, (str, Path)) and (Path(path_kind).suffix.lower() in (".json", ".csv")
+                                                 or Path(path_kind).is_file()):
+        from whipple_rl.paths.files import load_path_file
+
+        path, path_name = load_path_file(path_kind), Path(path_kind).name
     else:
-        raise ValueError(f"path must be 'benchmark' or 'random', got {path_kind!r}")
+        raise ValueError(f"path must be 'benchmark', 'random' or a path file (.json elements, .csv waypoints), "
+                         f"got {path_kind!r}")
     result = ride(policy, path, speed, duration=duration, settings=settings, label=label or str(policy),
-                  path_name=path_kind, record_ode2=exudyn_solution)
+                  path_name=path_name, record_ode2=exudyn_solution)
     figures = [plot_ride_over_arclength(result, out / "ride_over_arclength.png"),
                plot_trajectory(result, out / "trajectory.png"),
                plot_distance_by_segment(result, out / "distance_by_segment.png")]
@@ -66,7 +75,7 @@ def ride_and_plot(policy, path_kind, speed, out, duration=None, seed=0, animate=
         figures.append(write_solution_file(result, out / "exudyn_solution.txt"))
     np.savez_compressed(out / "ride.npz", t=result.t, q=result.q, t0=result.t0, s=result.s, preview=result.preview,
                         action=result.action, P=result.P, Q=result.Q, observation=result.observation)
-    summary = dict(result.summary(), policy=result.policy, settings=result.settings, path=path_kind,
+    summary = dict(result.summary(), policy=result.policy, settings=result.settings, path=path_name,
                    path_length_m=float(path.length), path_seed=seed if path_kind == "random" else None,
                    clipped_actions=result.clipped_actions,
                    segments=[m.as_dict() for m in result.segment_metrics()], files=[str(f) for f in figures] + [str(out / "ride.npz")])

@@ -126,19 +126,19 @@ class Family:
 
 FAMILIES: dict[str, Family] = {f.name: f for f in (
     Family("noise", "Gaussian noise on the observation, severity x SENSOR_STD", "x sensor std", _noise,
-           0.0, 100.0, levels=(1.0, 2.0, 4.0, 8.0), quick=(1.0, 4.0, 8.0)),
+           0.0, 100.0, levels=(1.0, 2.0, 4.0, 8.0, 16.0), quick=(4.0, 8.0, 16.0)),
     Family("delay", "the action applied severity control steps (0.05 s) late", "steps", _delay,
            0, 20, levels=(1, 2, 3, 4), quick=(1, 2, 4), integer=True),
     Family("actuator", "steering drive severity times weaker: P, D / severity, torque limit "
            f"{ACTUATOR_TORQUE_LIMIT:g} N m / severity", "x weaker", _actuator,
-           1.0, 100.0, levels=(2.0, 4.0, 8.0, 16.0), quick=(2.0, 4.0, 8.0)),
+           1.0, 100.0, levels=(1.5, 2.0, 3.0, 4.0, 8.0), quick=(2.0, 3.0, 4.0)),
     Family("bicycle", "other bicycles: " + "; ".join(lab for lab, _ in BICYCLE_LADDER), "level",
            _from_ladder(BICYCLE_LADDER, "bicycle"), 1, len(BICYCLE_LADDER),
            levels=tuple(range(1, len(BICYCLE_LADDER) + 1)), quick=(1, 4, 7), integer=True,
            labels=tuple(lab for lab, _ in BICYCLE_LADDER)),
     Family("push", f"lateral pushes of severity N s ({PUSH_DURATION:g} s long) at "
            f"{', '.join(f'{t:g}' for t in PUSH_TIMES)} s, alternating sides", "N s", _push,
-           0.0, 500.0, levels=(10.0, 20.0, 30.0, 40.0), quick=(10.0, 20.0, 40.0)),
+           0.0, 500.0, levels=(20.0, 40.0, 80.0, 120.0, 160.0), quick=(40.0, 80.0, 160.0)),
     Family("start", "starts in a curve; speeds outside the training range", "level",
            _from_ladder(START_LADDER, "start"), 1, len(START_LADDER),
            levels=tuple(range(1, len(START_LADDER) + 1)), quick=(2, 3, 4), integer=True,
@@ -237,7 +237,8 @@ def make_jobs(policies: Sequence[Any], labels: Sequence[str], plan: RidePlan = F
                 for i, v in enumerate(sc.speeds(plan.random_speeds)):
                     for r in range(int(plan.n_random)):
                         rides.append(("random", v, plan.random_duration, r, i))
-            for kind, v, duration, repeat, i in rides:
+            for kind, v, duration, repeat, _ in rides:
+                i = _speed_index(v)
                 jobs.append(RobustJob(policy=policy, label=str(label), family=family, level=level, severity=severity,
                                       level_label=level_label, scenario=sc, path_kind=kind, speed=float(v),
                                       duration=duration, ride_index=ride_index, seed=plan.seed, repeat=repeat,
@@ -245,6 +246,15 @@ def make_jobs(policies: Sequence[Any], labels: Sequence[str], plan: RidePlan = F
                                       path_name=plan.path_name))
                 ride_index += 1
     return jobs
+
+
+def _speed_index(speed: float) -> int:
+    """Index of ``speed`` on the 2..7 m/s grid of ``whipple-rl evaluate`` (nearest, clipped): a random
+    ride at a speed uses the random path that ``evaluate`` rides at that speed (same seed, repeat)."""
+    from whipple_rl.evaluation.metrics import DEFAULT_SPEEDS
+
+    grid = np.asarray(DEFAULT_SPEEDS, dtype=float)
+    return int(np.argmin(np.abs(grid - float(speed))))
 
 
 # ---------------------------------------------------------------------------- one ride (in a worker)
