@@ -51,7 +51,7 @@ def test_reward_transform_on_batched_data_matches_scalar_path():
     expected = [t.compute(float(a), float(r)) for a, r in zip(t0[:, 0], q[:, 3])]
     torch.testing.assert_close(out["reward"][:, 0], torch.tensor(expected, dtype=torch.float32))
     torch.testing.assert_close(out["t0"], t0)
-    for i in range(4):  # the one-env fast path gives the same numbers
+    for i in range(4):  # one env's unbatched data gives the same numbers
         one = t(TensorDict({"t0_front": t0[i], "t0_rear": torch.zeros(1), "q": q[i]}, batch_size=[]))
         assert one["reward"].item() == pytest.approx(expected[i], abs=1e-6)
 

@@ -1,32 +1,13 @@
-"""Helpers shared by the transforms: finding the base environment that holds the path."""
+"""Helpers shared by the transforms: specs of the parent's batch shape, the base env that holds the path."""
 from __future__ import annotations
 
 from typing import Any
 
 import torch
-from tensordict import TensorDict
-from tensordict.base import NO_DEFAULT
 from torchrl.data import Unbounded
+from torchrl.envs import TransformedEnv
 
 FLOAT = torch.float32
-
-
-def get_entry(td, key: str):
-    """``td.get(key)`` (KeyError when absent), without tensordict's key checks for a plain
-    TensorDict and a string key."""
-    if type(td) is TensorDict and type(key) is str:
-        return td._get_str(key, NO_DEFAULT)
-    return td.get(key)
-
-
-def set_entry(td, key: str, value: torch.Tensor):
-    """``td.set(key, value)``; for one env's step output (a plain TensorDict with batch size [])
-    without tensordict's per-call validation (the transforms build values of their spec's shape),
-    which is a measurable part of a step (docs/environment.md, performance)."""
-    if type(td) is TensorDict and not td.batch_dims and type(value) is torch.Tensor:
-        td._set_str(key, value, validated=True, inplace=False, non_blocking=False)
-        return td
-    return td.set(key, value)
 
 
 def unbounded(n: int, dtype: torch.dtype = FLOAT, like=None) -> Unbounded:
@@ -51,7 +32,7 @@ def find_base_env(transform) -> Any:
     if env is None:
         raise RuntimeError(f"{type(transform).__name__} needs the path of its environment; attach it "
                            "to a TransformedEnv whose base env has a `path` attribute")
-    while hasattr(env, "base_env"):
+    while isinstance(env, TransformedEnv):
         env = env.base_env
     if not hasattr(env, "path"):
         raise RuntimeError(f"{type(transform).__name__}: base env {type(env).__name__} has no `path`")

@@ -7,7 +7,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
-from ._common import get_entry, set_entry, unbounded
+from ._common import unbounded
 
 
 class ObservationVector(Transform):
@@ -21,9 +21,8 @@ class ObservationVector(Transform):
         super().__init__(in_keys=list(in_keys), out_keys=[out_key])
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
-        values = [get_entry(next_tensordict, k) for k in self.in_keys]
-        set_entry(next_tensordict, self.out_keys[0], torch.cat(values, dim=-1))
-        return next_tensordict
+        values = [next_tensordict.get(key) for key in self.in_keys]
+        return next_tensordict.set(self.out_keys[0], torch.cat(values, dim=-1))
 
     forward = _call
 

@@ -1,9 +1,6 @@
 """The path preview t_P (paper section 3.2): lateral offsets of points ahead on the path."""
 from __future__ import annotations
 
-import math
-import weakref
-
 import numpy as np
 import torch
 from tensordict import TensorDictBase
@@ -11,8 +8,7 @@ from torchrl.envs.transforms import Transform
 
 from ..settings import N_PREVIEW, PREVIEW_TIME
 from ..paths import preview as _preview
-from ..paths.preview import _lateral_offsets
-from ._common import FLOAT, find_base_env, get_entry, set_entry, unbounded
+from ._common import FLOAT, find_base_env, unbounded
 
 
 def preview_spacing(spacing, speed: float, preview_time: float = PREVIEW_TIME) -> float:
@@ -44,7 +40,6 @@ class PathPreview(Transform):
             raise ValueError(f"n must be >= 0, got {n!r}")
         super().__init__(in_keys=["path_s", "rear_contact", "q", "speed"], out_keys=[out_key])
         self.n = int(n)
-        self._out_key = out_key
         self.spacing = spacing
         self.preview_time = float(preview_time)
 
@@ -57,42 +52,15 @@ class PathPreview(Transform):
         if next_tensordict.batch_dims:
             raise RuntimeError("PathPreview works on one env's tensordict (batch size []); in a ParallelEnv "
                                "put it inside each worker's TransformedEnv")
-        ref = self.__dict__.get("_source_env")
-        env = ref() if ref is not None else None
-        if env is None:  # resolved once per reset (a weak reference, dropped when pickled)
-            env = find_base_env(self)
-            self.__dict__["_source_env"] = weakref.ref(env)
-        path = env.path
-        q = get_entry(next_tensordict, "q")
-        p = get_entry(next_tensordict, "rear_contact")
-        (px, py), yaw = p.tolist(), q.numpy()[2].item()
-        s0, speed = get_entry(next_tensordict, "path_s").item(), get_entry(next_tensordict, "speed").item()
-        ds = preview_spacing(self.spacing, speed, self.preview_time)
-        if math.isfinite(s0 + px + py + yaw + ds):
-            t = _lateral_offsets(path, s0, px, py, yaw, ds, self.n, np.empty(self.n + 1, dtype=np.float32))
-        else:  # compute() raises the explanatory ValueError
-            t = self.compute(path, s0, (px, py), yaw, speed).astype(np.float32)
-        set_entry(next_tensordict, self._out_key, torch.from_numpy(t))
-        return next_tensordict
+        path = find_base_env(self).path
+        t_p = self.compute(path, next_tensordict.get("path_s").item(), next_tensordict.get("rear_contact").tolist(),
+                           next_tensordict.get("q")[2].item(), next_tensordict.get("speed").item())
+        return next_tensordict.set(self.out_keys[0], torch.as_tensor(t_p, dtype=FLOAT))
 
     forward = _call
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        self.__dict__["_source_env"] = weakref.ref(find_base_env(self))  # re-resolve at each reset
         return self._call(tensordict_reset)
-
-    def __getstate__(self):
-        state = super().__getstate__()
-        state.pop("_source_env", None)
-        return state
-
-    def set_container(self, container) -> None:
-        self.__dict__.pop("_source_env", None)  # attached elsewhere: find the base env again
-        super().set_container(container)
-
-    def empty_cache(self) -> None:
-        self.__dict__.pop("_source_env", None)
-        super().empty_cache()
 
     def transform_observation_spec(self, observation_spec):
         like = observation_spec["q"]

@@ -3,12 +3,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
-from ._common import FLOAT, get_entry, set_entry, unbounded
+from ._common import FLOAT, unbounded
 
 ETA_Y = 3.5                 # distance threshold eta_y, m
 ETA_ROLL = math.pi / 4.0    # roll threshold eta_roll (45 deg), rad
@@ -68,16 +67,10 @@ class PathFollowingReward(Transform):
         return r
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
-        t0 = get_entry(next_tensordict, self.distance_key)
-        q = get_entry(next_tensordict, "q")
-        if next_tensordict.batch_dims == 0:  # fast path for one env: python floats, one tensor
-            r = self.compute(t0.item(), q[self.roll_index].item())
-            reward = torch.from_numpy(np.array([r], dtype=np.float32))   # 3x cheaper than torch.tensor
-        else:
-            reward = self.compute(t0, q[..., self.roll_index:self.roll_index + 1]).to(FLOAT)
-        set_entry(next_tensordict, "reward", reward)
-        set_entry(next_tensordict, "t0", t0)
-        return next_tensordict
+        t0 = next_tensordict.get(self.distance_key)
+        roll = next_tensordict.get("q")[..., self.roll_index:self.roll_index + 1]
+        next_tensordict.set("reward", self.compute(t0, roll).to(FLOAT))
+        return next_tensordict.set("t0", t0)
 
     forward = _call
 
