@@ -36,24 +36,9 @@ INT_KEYS = ("ride_step", "window_step", "full_windows", "clip_count")
 BOOL_KEYS = ("window_end", "window_full", "solver_failed", "action_clipped")
 
 _UNSET = object()
-_TWO_PI = 2.0 * math.pi
-_NO_BATCH = torch.Size([])
-_split = torch.split_with_sizes
-
-
-def _float_layout():
-    """Offsets of the float observation entries in one flat float32 buffer."""
-    out, i = {}, 0
-    for key, n in FLOAT_KEYS:
-        out[key] = (i, i + n)
-        i += n
-    return out, i
-
-
-_FLOAT_SLICES, _N_FLOAT = _float_layout()
 _FLOAT_KEYS = tuple(k for k, _ in FLOAT_KEYS)
 _FLOAT_SIZES = tuple(n for _, n in FLOAT_KEYS)
-_INT_BOOL_KEYS = INT_KEYS + BOOL_KEYS + ("terminated", "truncated", "done")
+_DONE_KEYS = ("terminated", "truncated", "done")
 #: every observation key the base env can emit
 BASE_KEYS = _FLOAT_KEYS + INT_KEYS + BOOL_KEYS
 
@@ -162,7 +147,7 @@ class WhippleBicycleEnv(EnvBase):
         self._ride_step = 0
         self._window_step = 0
         self._full_windows = 0
-        self._last_float = np.zeros(_N_FLOAT, dtype=np.float32)
+        self._last_float = np.zeros(sum(_FLOAT_SIZES), dtype=np.float32)
         self._reset_count = 0
         self._clip_offset = 0
 
@@ -173,17 +158,8 @@ class WhippleBicycleEnv(EnvBase):
         unknown = [k for k in keys if k not in BASE_KEYS]
         if unknown:
             raise ValueError(f"keys {unknown} are not keys of WhippleBicycleEnv; valid: {', '.join(BASE_KEYS)}")
-        keys = set(keys)
         self.emitted_keys = tuple(k for k in BASE_KEYS if k in keys)
-        self._all_floats = all(k in keys for k in _FLOAT_KEYS)
-        self._emit_float = [(k, _FLOAT_SLICES[k]) for k in _FLOAT_KEYS if k in keys]
-        self._emit_int = [k for k in INT_KEYS if k in keys]
-        self._emit_bool = [k for k in BOOL_KEYS if k in keys]
-        self._int_index = [INT_KEYS.index(k) for k in self._emit_int]
-        self._bool_index = [BOOL_KEYS.index(k) for k in self._emit_bool] + [4, 5, 6]
-        self._bool_names = self._emit_bool + ["terminated", "truncated", "done"]
-        self._int_ones = (1,) * len(self._emit_int)
-        self._bool_ones = (1,) * len(self._bool_names)
+        self._output_keys = self.emitted_keys + _DONE_KEYS
         self._front = "path_s_front" in keys or "t0_front" in keys
 
     def _make_specs(self) -> None:
@@ -342,44 +318,26 @@ class WhippleBicycleEnv(EnvBase):
 
     def _output(self, q, P, Q, speed, time, t0_rear, t0_front, reward, terminated, truncated, window_end,
                 window_full, solver_failed, clipped) -> TensorDictBase:
-        f = np.empty(_N_FLOAT, dtype=np.float32)
-        f[0:10] = q
+        """The step (or reset) output: a TensorDict of the emitted keys, the done keys and the reward
+        (None on reset). The float entries are views of one float32 array (kept for a solver failure)."""
+        floats = np.concatenate([q, P, Q, [speed, self._s, self._s_front, t0_rear, t0_front, time]]).astype(np.float32)
         if self.wrap_wheel_angles:  # theta_R, theta_F in [-pi, pi)
-            f[5] = (float(q[5]) + math.pi) % _TWO_PI - math.pi
-            f[6] = (float(q[6]) + math.pi) % _TWO_PI - math.pi
-        f[10:12] = P
-        f[12:14] = Q
-        f[14] = speed
-        f[15] = self._s
-        f[16] = self._s_front
-        f[17] = t0_rear
-        f[18] = t0_front
-        f[19] = time
-        self.__dict__["_last_float"] = f   # hot path: nn.Module.__setattr__ costs ~5 us per write
-        ints = (self._ride_step, self._window_step, self._full_windows,
-                int(self.sim.clip_count) - self._clip_offset)
-        bools = (window_end, window_full, solver_failed, clipped, terminated, truncated, terminated or truncated)
-        ft = torch.from_numpy(f)
-        # views of one buffer per dtype; torch.split_with_sizes makes a view in about 0.5 us (Tensor.split
-        # and unbind cost about twice that)
-        if self._all_floats:
-            source = dict(zip(_FLOAT_KEYS, _split(ft, _FLOAT_SIZES)))
-        else:
-            source = {k: ft[a:b] for k, (a, b) in self._emit_float}
-        if self._emit_int:
-            it = torch.from_numpy(np.array([ints[i] for i in self._int_index], dtype=np.int64))
-            source.update(zip(self._emit_int, _split(it, self._int_ones)))
-        bt = torch.from_numpy(np.array([bools[i] for i in self._bool_index], dtype=np.bool_))
-        source.update(zip(self._bool_names, _split(bt, self._bool_ones)))
+            floats[5:7] = (q[5:7] + math.pi) % (2.0 * math.pi) - math.pi
+        self._last_float = floats
+        ints = [self._ride_step, self._window_step, self._full_windows, int(self.sim.clip_count) - self._clip_offset]
+        bools = [window_end, window_full, solver_failed, clipped, terminated, truncated, terminated or truncated]
+        entries = dict(zip(_FLOAT_KEYS, torch.from_numpy(floats).split(_FLOAT_SIZES)))
+        entries.update(zip(INT_KEYS, torch.tensor(ints, dtype=torch.int64).split(1)))
+        entries.update(zip(BOOL_KEYS + _DONE_KEYS, torch.tensor(bools, dtype=torch.bool).split(1)))
+        out = TensorDict({key: entries[key] for key in self._output_keys}, batch_size=())
         if reward is not None:  # None on reset (no reward there)
             if math.isnan(reward):
                 reward = min(1.0, max(0.0, (self.eta_y - t0_rear) / self.eta_y))
-            source["reward"] = torch.from_numpy(np.array([reward], dtype=np.float32))
-        # (torch.from_numpy of a fresh array: about 1.4 us a tensor against 4 us for torch.tensor)
-        return TensorDict._new_unsafe(source=source, batch_size=_NO_BATCH, nested=False)  # values are tensors
+            out.set("reward", torch.tensor([reward], dtype=torch.float32))
+        return out
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict._get_str("action", None) if type(tensordict) is TensorDict else tensordict.get("action", None)
+        action = tensordict.get("action", None)
         if action is None:
             raise KeyError("the step's input has no 'action' (steering set angle in rad, shape (1,))")
         if action.shape != (1,):
@@ -394,11 +352,8 @@ class WhippleBicycleEnv(EnvBase):
         Q = np.asarray(res.front_contact, dtype=float)
         # BicycleSimulation.step reports ok only for a finite state (q, P = q[:2], Q)
         solver_failed = not res.ok
-        # per-step state is written to __dict__: EnvBase is an nn.Module, whose __setattr__ costs
-        # about 5 us per write (reads are plain attribute lookups)
-        state = self.__dict__
-        state["_ride_step"] = ride_step = self._ride_step + 1
-        state["_window_step"] = window_step = self._window_step + 1
+        self._ride_step = ride_step = self._ride_step + 1
+        self._window_step = window_step = self._window_step + 1
         if solver_failed:
             # keep the last valid state in the output so no NaN reaches a replay buffer
             f = self._last_float
@@ -410,17 +365,17 @@ class WhippleBicycleEnv(EnvBase):
             if self._random_path:
                 self._maybe_extend_path(speed)
             path = self.path
-            state["_s"], t0_rear = path.nearest(P, s_hint=self._s)
+            self._s, t0_rear = path.nearest(P, s_hint=self._s)
             t0_front = 0.0
             if self._front:
-                state["_s_front"], t0_front = path.nearest(Q, s_hint=self._s_front)
+                self._s_front, t0_front = path.nearest(Q, s_hint=self._s_front)
             time = float(res.time)
         # failure thresholds (paper section 4.1): |roll| > eta_roll or d(P, P_P0) > eta_y
         failed = solver_failed or abs(q[3]) > self.eta_roll or t0_rear > self.eta_y
         window_full = window_step >= self.n_max
         window_end = window_full or (failed and window_step >= self.n_min)
         if window_full and not failed and ride_step >= window_step:
-            state["_full_windows"] = self._full_windows + 1  # this ride covered the whole window
+            self._full_windows += 1  # this ride covered the whole window
         if self._max_episode_steps is None:
             truncated = (not failed) and self._full_windows >= 2
         else:
@@ -429,5 +384,5 @@ class WhippleBicycleEnv(EnvBase):
                            terminated=failed, truncated=truncated, window_end=window_end,
                            window_full=window_full, solver_failed=solver_failed, clipped=bool(res.clipped))
         if window_end:
-            state["_window_step"] = 0
+            self._window_step = 0
         return out
