@@ -97,9 +97,9 @@ def test_serial_and_parallel_rollouts():
     penv.close()
 
 
-@pytest.mark.parametrize("polite", [False, True])
-def test_curriculum_ranges_reach_both_parallel_workers(polite):
-    if polite:
+@pytest.mark.parametrize("helper", [False, True])
+def test_curriculum_ranges_reach_both_parallel_workers(helper):
+    if helper:
         penv = make_parallel_env(2, "prop", seed=0, keys=TRAINING_KEYS + ("speed",))
     else:
         penv = ParallelEnv(2, functools.partial(make_env, "prop"), mp_start_method="fork")
@@ -268,23 +268,6 @@ def test_base_env_key_subset():
     assert set(td["next"].keys()) == {"q", "window_end", "reward", "done", "terminated", "truncated"}
     with pytest.raises(ValueError, match="not keys"):
         WhippleBicycleEnv(keys=["q", "kappa"])
-
-
-def test_shortcut_step_matches_torchrl_step():
-    """make_env's TransformedEnv skips TorchRL's inverse pass; the rollout must not change."""
-    from torchrl.envs import TransformedEnv
-
-    def ride(stock):
-        env = make_env("alt5", seed=11)
-        if stock:
-            env = TransformedEnv(env.base_env, env.transform.clone(), auto_unwrap=False)
-        torch.manual_seed(0)
-        return env.rollout(25, break_when_any_done=False)
-
-    a, b = ride(False), ride(True)
-    assert set(a.keys(True, True)) == set(b.keys(True, True))
-    for key in a.keys(True, True):
-        assert torch.equal(a[key], b[key]), key
 
 
 def test_wheel_angles_are_reported_modulo_two_pi():

@@ -5,11 +5,11 @@ is the base env; ``ResetRanges`` the reset/curriculum ranges. See docs/environme
 """
 from .env import BASE_KEYS, ETA_ROLL, ETA_Y, N_MAX, N_MIN, STEER_LIMIT, WhippleBicycleEnv
 from .factory import TRAINING_KEYS, make_env, make_transforms
-from .parallel import PoliteParallelEnv, make_parallel_env
+from .parallel import make_parallel_env
 from .ranges import SPEED_PARTS, ResetRanges
 
 __all__ = ["WhippleBicycleEnv", "BASE_KEYS", "ResetRanges", "make_env", "make_transforms", "TRAINING_KEYS",
-           "make_parallel_env", "PoliteParallelEnv", "ETA_Y", "ETA_ROLL",
+           "make_parallel_env", "ETA_Y", "ETA_ROLL",
            "N_MAX", "N_MIN", "STEER_LIMIT", "SPEED_PARTS"]
 
 try:  # register "WhippleBicycle-v0" with Gymnasium on import
