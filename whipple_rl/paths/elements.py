@@ -254,7 +254,7 @@ class _Tabulated(Element):
         if name in _LAZY_TABLES and "_length" in self.__dict__:
             for k, v in self._compute_tables().items():
                 object.__setattr__(self, k, v)
-            return self.__dict__[name]
+            return getattr(self, name)
         raise AttributeError(f"{type(self).__name__!s} object has no attribute {name!r}")
 
     def _compute_tables(self) -> dict:

@@ -20,7 +20,7 @@ from typing import Iterable, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .elements import Arc, CubicSegment, Element, LaneChange, Line
+from .elements import CubicSegment, Element
 
 __all__ = ["Path", "DEFAULT_WINDOW", "CLOSE_TOL"]
 
@@ -70,55 +70,6 @@ def _check_float(name: str, value) -> float:
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return v
-
-
-_KERNELS = []
-
-
-def _kernels():
-    """The compiled search (``whipple_rl.paths._kernels``), imported on first use (numba takes about
-    0.2 s to import) and checked once against the python search (``_check_kernels``), or None:
-    without numba, or when that check fails (with a warning; everything then runs in python)."""
-    if not _KERNELS:
-        from . import _kernels as module
-        _KERNELS.append(module if module.AVAILABLE else None)
-        if module.AVAILABLE:
-            try:
-                problem = _check_kernels()
-            except Exception as exc:  # e.g. a numba that cannot compile the kernels
-                problem = f"{type(exc).__name__}: {exc}"
-            if problem:
-                import warnings
-                warnings.warn(f"whipple_rl.paths: the compiled nearest-point search is not used ({problem}); "
-                              "the python search runs instead (about 20 us a query instead of 2)",
-                              RuntimeWarning, stacklevel=3)
-                _KERNELS[0] = None
-    return _KERNELS[0]
-
-
-def _check_kernels() -> str:
-    """Compile (or load) the kernels and compare them with the python search on a small path with
-    every element type, open and closed: '' when they agree, else what differs."""
-    from .preview import python_lateral_offsets
-    paths = [Path([Line(2.0), Arc(3.0, 1.0), LaneChange(4.0, -1.0), CubicSegment((0.0, 3.0, 0.5, -0.2),
-                                                                                 (0.0, 0.0, 1.0, -0.4))]),
-             Path.from_elements([Arc(2.0, 2.0 * math.pi)])]
-    for path in paths:
-        for s_true, off in ((0.3, 0.2), (2.7, -0.4), (6.0, 0.3), (path.length - 0.5, 0.1)):
-            (x, y), th = path._point(s_true), float(path.heading(s_true))
-            px, py = x - off * math.sin(th), y + off * math.cos(th)
-            got = path._project_local_compiled(px, py, s_true + 0.2, DEFAULT_WINDOW)
-            ref = path._project_local(px, py, s_true + 0.2, DEFAULT_WINDOW)
-            if (got[0] is None) != (ref[0] is None) or (ref[0] is not None and not (
-                    abs(got[0] - ref[0]) <= 1e-9 and abs(got[1] - ref[1]) <= 1e-9)):
-                return f"nearest point at s = {s_true}: {got} against {ref}"
-            args = (s_true - 1.0, px, py, th + 0.1, 1.5, 4)
-            ref_t = np.array(python_lateral_offsets(path._point, *args))
-            for out in (None, np.empty(5, dtype=np.float32)):
-                got_t = path._lateral_offsets(*args, out=out)
-                if got_t is None or not np.allclose(got_t, ref_t, rtol=0.0, atol=1e-6):
-                    return f"preview offsets at s = {s_true}: {got_t} against {ref_t}"
-    return ""
 
 
 def _wrap_pi(a: float) -> float:
@@ -361,7 +312,6 @@ class Path:
         self._sy_list = [0.0] * self._ns
         self._sx = self._sy = None            # numpy copies once all blocks are done
         self._ends = None                     # element end points, for the global search
-        self._flat_data = None                # the compiled search's arrays (_flat)
 
     def _ensure_block(self, b: int) -> None:
         i0 = b * _BLOCK
@@ -371,11 +321,6 @@ class Path:
         self._sx_list[i0:i1] = xy[:, 0].tolist()
         self._sy_list[i0:i1] = xy[:, 1].tolist()
         self._block_done[b] = 1
-        flat = self._flat_data
-        if flat is not None:
-            flat[4][i0:i1] = xy[:, 0]
-            flat[5][i0:i1] = xy[:, 1]
-            flat[6][b] = 1
 
     def _ensure_range(self, i0: int, i1: int) -> None:
         done = self._block_done
@@ -384,103 +329,6 @@ class Path:
             b %= nb
             if not done[b]:
                 self._ensure_block(b)
-
-    def _flat(self):
-        """The arrays of the compiled nearest-point search (``_kernels``): (E, TP, SP, starts, X, Y,
-        done). One row of E per element (kind, start, arc length, pose, parameters, table rows); the
-        arc-length tables of the tabulated elements are copied into TP / SP when they exist and
-        later on request (``_fill_tables``), samples as their blocks are computed."""
-        if self._flat_data is not None:
-            return self._flat_data
-        K = _kernels()
-        n_el = len(self.elements)
-        E = np.zeros((n_el, K.N_COLS))
-        rows = 0
-        for k, e in enumerate(self.elements):
-            x0, y0, c, sn, _ = self._poses[k]
-            E[k, K.K_S0], E[k, K.K_LEN] = self._starts[k], e.arc_length
-            E[k, K.K_X0], E[k, K.K_Y0], E[k, K.K_C], E[k, K.K_S] = x0, y0, c, sn
-            if isinstance(e, Line):
-                E[k, K.K_KIND] = K.LINE
-            elif isinstance(e, Arc):
-                E[k, K.K_KIND], E[k, K.K_P] = K.ARC, e.radius
-            elif isinstance(e, LaneChange):
-                E[k, K.K_KIND] = K.LANE_CHANGE
-                E[k, K.K_P:K.K_P + 3] = e._a
-            elif isinstance(e, CubicSegment):
-                E[k, K.K_KIND] = K.CUBIC
-                E[k, K.K_P:K.K_P + 4] = e.x_coeffs
-                E[k, K.K_P + 4:K.K_P + 8] = e.y_coeffs
-            else:                                   # an element type the kernels do not know
-                return None
-            if E[k, K.K_KIND] >= K.LANE_CHANGE:     # tabulated: rows of the arc-length tables
-                E[k, K.K_TEND], E[k, K.K_ROW], E[k, K.K_N] = e.t_end, rows, e._n_table
-                rows += e._n_table
-        TP, SP = np.zeros((max(rows, 1), 6)), np.zeros((max(rows, 1), 6))
-        X, Y = np.array(self._sx_list), np.array(self._sy_list)
-        done = np.frombuffer(bytes(self._block_done), dtype=np.uint8).copy()
-        self._flat_data = (E, TP, SP, np.array(self._starts, dtype=float), X, Y, done)
-        for k, e in enumerate(self.elements):
-            if E[k, K.K_KIND] >= K.LANE_CHANGE and "_t_panels" in e.__dict__:
-                self._fill_tables(k)
-        return self._flat_data
-
-    def _fill_tables(self, k: int) -> None:
-        """Copy element k's arc-length tables (computed now if needed) into the kernels' arrays."""
-        K = _kernels()
-        E, TP, SP = self._flat_data[:3]
-        e = self.elements[k]
-        row, n = int(E[k, K.K_ROW]), int(E[k, K.K_N])
-        if e._n != n:  # pragma: no cover - the tables have _n_table panels
-            raise RuntimeError("arc-length tables of unexpected size")
-        TP[row:row + n] = e._t_panels
-        SP[row:row + n] = e._s_panels
-        E[k, K.K_TINV], E[k, K.K_SINV], E[k, K.K_READY] = e._t_inv_h, e._s_inv_h, 1.0
-
-    def _project_local_compiled(self, px: float, py: float, s_hint: float, window: float):
-        """``_project_local`` by the compiled kernel (same numbers); samples and tables it lacks are
-        computed here and the search repeated."""
-        flat = self._flat()
-        if flat is None:
-            return self._project_local(px, py, s_hint, window)
-        E, TP, SP, starts, X, Y, done = flat
-        K = _kernels()
-        for _ in range(4 * len(self.elements) + 4 * self._nblocks + 2):
-            status, s, d2, need = K.project_local(E, TP, SP, starts, X, Y, done, _BLOCK, self._h, self.length,
-                                                   self.closed, px, py, s_hint, window)
-            if status == K.OK:
-                return s, d2
-            if status == K.NOT_FOUND:
-                return None, math.inf
-            if status == K.NEED_BLOCK:
-                self._ensure_block(need)
-            else:
-                self._fill_tables(need)
-        raise RuntimeError("compiled nearest-point search did not settle")  # pragma: no cover
-
-    def _lateral_offsets(self, s0: float, px: float, py: float, yaw: float, spacing: float, n: int, out=None):
-        """``preview._lateral_offsets`` (checked python floats) by the compiled kernel: the n + 1
-        preview offsets (m) in ``out`` (default: a new float64 array), or None without the kernels."""
-        flat = self._flat_data
-        if flat is None:
-            flat = self._flat() if _kernels() is not None else None
-            if flat is None:
-                return None
-        K = _KERNELS[0]
-        E, TP, _, starts = flat[:4]
-        if out is None:
-            out = np.empty(n + 1)
-        ends = self.__dict__.get("_end_tangent")
-        if ends is None:
-            ends = self.__dict__["_end_tangent"] = (float(self.end[0]), float(self.end[1]),
-                                                    math.cos(self.end_heading), math.sin(self.end_heading))
-        for _ in range(len(self.elements) + 1):
-            status, need = K.lateral_offsets(E, TP, starts, self.length, self.closed, *ends, s0, px, py, yaw,
-                                             spacing, out)
-            if status == K.OK:
-                return out
-            self._fill_tables(need)
-        raise RuntimeError("compiled preview did not settle")  # pragma: no cover
 
     def _all_samples(self):
         if self._sx is None:
@@ -624,17 +472,6 @@ class Path:
     def nearest(self, point, s_hint: Optional[float] = None, window: float = DEFAULT_WINDOW) -> Tuple[float, float]:
         """(s, distance): :meth:`project` of one point ((2,) in G, m) and its distance (m) to the path
         point at ``s``, from one search (the env's per-step query)."""
-        flat = self._flat_data
-        if (flat is not None and type(s_hint) is float and window is DEFAULT_WINDOW
-                and type(point) is np.ndarray and point.shape == (2,) and _KERNELS[0] is not None):
-            # the env's query, once the compiled search has its arrays: straight to the kernel
-            px, py = point.tolist()
-            if math.isfinite(px) and math.isfinite(py) and math.isfinite(s_hint):
-                K = _KERNELS[0]
-                status, s, d2, _ = K.project_local(*flat, _BLOCK, self._h, self.length, self.closed,
-                                                   px, py, s_hint, window)
-                if status == K.OK and d2 <= window * window:
-                    return s, math.sqrt(d2)
         s, d2 = self._nearest_point(*_finite_xy(point), s_hint, window)
         return s, math.sqrt(d2)
 
@@ -646,10 +483,7 @@ class Path:
             window = _check_float("window", window)
             if window <= 0.0:
                 raise ValueError(f"window must be > 0 m, got {window!r}")
-        if _kernels() is not None:
-            s, d2 = self._project_local_compiled(px, py, s_hint, window)
-        else:
-            s, d2 = self._project_local(px, py, s_hint, window)
+        s, d2 = self._project_local(px, py, s_hint, window)
         if s is None or d2 > window * window:
             return self._project_global(px, py)
         return s, d2

@@ -45,24 +45,11 @@ def preview(path, s0: float, rear_contact, yaw: float, spacing: float, n: int = 
     return np.array(_lateral_offsets(path, s0, px, py, yaw, spacing, n))
 
 
-def _lateral_offsets(path, s0: float, px: float, py: float, yaw: float, spacing: float, n: int, out=None):
-    """``preview`` on checked python floats: n+1 floats, in ``out`` (an array) when given (float64 array
-    or list otherwise). A Path computes them with its compiled kernel when numba is there."""
-    fast = path._lateral_offsets(s0, px, py, yaw, spacing, n, out) if hasattr(path, "_lateral_offsets") else None
-    if fast is not None:
-        return fast
-    offsets = python_lateral_offsets(path._point, s0, px, py, yaw, spacing, n)
-    if out is not None:
-        out[:] = offsets
-        return out
-    return offsets
-
-
-def python_lateral_offsets(point, s0: float, px: float, py: float, yaw: float, spacing: float, n: int) -> list:
-    """t_P0 .. t_Pn in m (list of n+1 floats) in python, ``point(s)`` giving the path point (x, y) in
-    G (m) at arc length s: (P_Pk - P) . y_C with P = (px, py) and y_C = (-sin yaw, cos yaw), as
-    :func:`preview`. The reference of the compiled preview (and its fallback)."""
+def _lateral_offsets(path, s0: float, px: float, py: float, yaw: float, spacing: float, n: int) -> list:
+    """``preview`` on checked python floats (list of n+1 floats, m): (P_Pk - P) . y_C with
+    P = (px, py) and y_C = (-sin yaw, cos yaw)."""
     ey_x, ey_y = -math.sin(yaw), math.cos(yaw)
+    point = path._point
     offsets = []
     for k in range(n + 1):
         x, y = point(s0 + k * spacing)
