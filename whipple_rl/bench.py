@@ -10,7 +10,8 @@ import importlib
 import json
 import sys
 
-SECTIONS = ("whipple_rl.bicycle.bench", "whipple_rl.paths.bench", "whipple_rl.envs.bench")
+SECTIONS = ("whipple_rl.bicycle.bench", "whipple_rl.paths.bench", "whipple_rl.envs.bench",
+            "whipple_rl.trainers.bench")
 
 
 def collect(quick: bool = False, sections: tuple[str, ...] = SECTIONS) -> dict:

@@ -43,6 +43,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="least learning steps between two validations once the curriculum is complete "
                              "(default: the same as before, 4000); a larger gap spends less of the run on "
                              "validations, which then only pick the --keep-validated snapshots")
+    parser.add_argument("--utd", type=float, default=None,
+                        help="override the preset's updates per environment step (update-to-data ratio)")
+    parser.add_argument("--compile", action="store_true",
+                        help="run the SAC loss under torch.compile with fused Adam: the same updates, "
+                             "faster once compiled (the first update compiles, about a minute on 2 cores)")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
     parser.add_argument("--workers", type=int, default=None, help="override the preset's env workers")
     parser.add_argument("--no-progress", action="store_true",
@@ -62,7 +67,8 @@ def config_from_args(args: argparse.Namespace):
     if args.workers is not None:
         preset = preset.with_(workers=args.workers,
                               frames_per_batch=max(args.workers, preset.frames_per_batch // args.workers * args.workers))
-    changes = {k: v for k, v in (("lr", args.lr), ("alpha_init", args.alpha_init)) if v is not None}
+    changes = {k: v for k, v in (("lr", args.lr), ("alpha_init", args.alpha_init), ("utd", args.utd))
+               if v is not None}
     if changes:
         preset = preset.with_(**changes)  # ValueError for values <= 0
     if args.critic_warmup < 0:
@@ -82,7 +88,7 @@ def config_from_args(args: argparse.Namespace):
                        checkpoint_every=args.checkpoint_every, progress=not args.no_progress,
                        keep_validated=args.keep_validated, mirror_augment=args.mirror_augment,
                        init_actor=args.init_actor, start_part=args.start_part, critic_warmup=args.critic_warmup,
-                       actor_lr=args.actor_lr, min_gap_complete=gap,
+                       actor_lr=args.actor_lr, min_gap_complete=gap, compile_update=args.compile,
                        command=_command_line(args), **extra)
 
 
@@ -112,6 +118,10 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--actor-lr", repr(args.actor_lr)]
     if args.alpha_init is not None:
         parts += ["--alpha-init", repr(args.alpha_init)]
+    if args.utd is not None:
+        parts += ["--utd", repr(args.utd)]
+    if args.compile:
+        parts.append("--compile")
     if args.validation_gap_after_curriculum is not None:
         parts += ["--validation-gap-after-curriculum", str(args.validation_gap_after_curriculum)]
     if args.checkpoint_every != 25_000:

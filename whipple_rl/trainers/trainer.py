@@ -31,6 +31,7 @@ from tensordict import TensorDict
 from . import checkpoint as ckpt
 from .augment import mirror_transitions
 from .agent import STEER_LIMIT, build_sac, deterministic_actor, observation_scale, sac_update
+from .compiled_loss import CompiledSACLoss
 from .collection import REPLAY_KEYS, Collection, default_env_factory, sigint, workers_ignore_ctrl_c
 from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, validation_success
 from .presets import PRESETS, Preset
@@ -83,6 +84,9 @@ class TrainConfig:
     start_part: int = 1                # curriculum part of the first resets (4: the full ranges at once)
     critic_warmup: int = 0             # first updates train the critics only (actor and alpha held)
     actor_lr: float | None = None      # the actor's learning rate, if not the preset's lr
+    # how the SAC update runs (the same losses and parameter updates either way, tests/test_compiled_loss.py)
+    compile_update: bool = False       # SACLoss forward under torch.compile and fused Adam (trainers.compiled_loss);
+                                       # the first update compiles (profile_seconds["compile"])
 
 
 @dataclass
@@ -128,6 +132,7 @@ class Trainer:
         self.last_checkpoint_steps: int | None = None
         self.last_losses: dict[str, float] = {}
         self.time_update_s = self.time_validation_s = 0.0
+        self.time_first_update_s = 0.0        # this session's first SAC update (the compile, with compile_update)
         self._session_steps = self._session_updates = 0
         self.stop_requested = False            # set by the first Ctrl-C (or by a callback): stop cleanly
 
@@ -152,7 +157,8 @@ class Trainer:
         self.val_env = self._factory()(cfg.settings, seed=cfg.seed * 7919 + 104_729, **cfg.env_kwargs)
         self.n_obs = int(self.val_env.observation_spec["observation"].shape[-1])
         self.obs_scale = observation_scale(cfg.settings, self.n_obs) if p.scale_observations else None
-        self.sac = build_sac(self.n_obs, p, obs_scale=self.obs_scale)
+        self.sac = build_sac(self.n_obs, p, obs_scale=self.obs_scale, fused=cfg.compile_update)
+        self.loss_fn = CompiledSACLoss(self.sac.loss, compile=True) if cfg.compile_update else None
         self.curriculum = Curriculum(cfg.n_dec, cfg.for_part, cfg.lerp)
         if cfg.start_part not in (1, 2, 3, 4):
             raise ValueError(f"start_part must be 1..4, got {cfg.start_part!r}")
@@ -385,7 +391,9 @@ class Trainer:
             "updates_per_s": round(self._session_updates / session_wall, 3),
             "profile_seconds": {"waiting_for_env": round(self._time_collect(), 3),
                                 "updates": round(self.time_update_s, 3),
-                                "validation": round(self.time_validation_s, 3)},
+                                "validation": round(self.time_validation_s, 3),
+                                "compile": round(self.time_first_update_s, 3) if self.cfg.compile_update else 0.0},
+            "compile_update": bool(self.cfg.compile_update),
             "last_checkpoint_steps": self.last_checkpoint_steps,
             "deployed": None if dep is None else {k: dep[k] for k in ("deployed_kind", "steps", "validation_error",
                                                                        "curriculum_complete")},
@@ -444,8 +452,12 @@ class Trainer:
                            f"actor {out['loss_actor'].item()}, qvalue {out['loss_qvalue'].item()}, "
                            f"alpha {out['loss_alpha'].item()}")
 
+        first = self._session_updates == 0
+        t0 = time.perf_counter()
         out = sac_update(self.sac, self.rb.sample(), on_nonfinite=stop,
-                         update_actor=self.updates >= self.cfg.critic_warmup)
+                         update_actor=self.updates >= self.cfg.critic_warmup, loss_fn=self.loss_fn)
+        if first:  # with compile_update: the compilation
+            self.time_first_update_s = time.perf_counter() - t0
         self.updates += 1
         self._session_updates += 1
         self._loss_acc.append(tuple(float(out[k].detach()) for k in ("loss_actor", "loss_qvalue", "loss_alpha",
