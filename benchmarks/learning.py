@@ -357,6 +357,10 @@ def main(argv: list[str] | None = None) -> int:
         get = lambda k: train_args.get(k, defaults[k])   # noqa: E731
         check_budget(args.minutes, args.steps, preset.init_random_frames, get("min_gap"), preset.utd,
                      get("val_rides"), get("val_ride_steps"))
+        if args.baseline != "none" and not args.no_eval:
+            from whipple_rl.explain import load_policy
+
+            load_policy(args.baseline, settings=args.settings)   # ValueError naming the valid policies
         if args.max_steps < 1:
             raise ValueError(f"--max-steps must be >= 1, got {args.max_steps}")
         if args.eval_workers is not None and args.eval_workers < 1:
@@ -384,8 +388,13 @@ def main(argv: list[str] | None = None) -> int:
             train_seed(args, seed, preset, train_args, budget, run_dir)
             if args.no_eval:
                 continue
-            if baseline is None:
-                baseline = baseline_record(out, args.baseline, args.settings, plan, args.eval_workers)
+            if baseline is None and args.baseline != "none":
+                try:
+                    baseline = baseline_record(out, args.baseline, args.settings, plan, args.eval_workers)
+                except Exception as exc:   # the baseline is drawn for comparison only: go on without it
+                    say(f"baseline {args.baseline!r} could not be ridden ({type(exc).__name__}: {exc}); "
+                        "going on without it")
+                    args.baseline = "none"
             evaluation = evaluate_seed(run_dir, seed, plan, args.keep_validated, args.eval_workers)
             records.append(run_record(run_dir, evaluation, plan, budget))
             write_results(out, records, plan, config, baseline)

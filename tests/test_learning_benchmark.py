@@ -105,6 +105,7 @@ def test_minimum_budget_and_refusals():
     (["--steps", "20000", "--train-arg", "bogus=1"], "valid fields: checkpoint_every"),
     (["--steps", "20000", "--train-arg", "seed=3"], "use --seeds"),
     (["--steps", "20000", "--seeds", "0,0"], "distinct"),
+    (["--steps", "20000", "--baseline", "nosuch"], "unknown policy 'nosuch'"),
 ])
 def test_bad_input_is_refused_before_training(tmp_path, monkeypatch, capsys, argv, message):
     def no_training(*a, **k):
