@@ -37,22 +37,26 @@ class PolicyKind:
 
     ``name``: how the spec is written (``"pretrained"``, ``"lqr"``; ``"RUN_DIR"`` and ``"FILE"`` for
     the path kinds); ``description``: one line for help texts and error messages; ``load(spec,
-    settings)`` builds the policy; ``path``: the spec is a path, not the name itself; ``baseline``: a
-    classical controller (evaluate leaves it out of T(v)).
+    settings)`` builds the policy; ``is_path``: for a path kind, does a spec name such a path (None:
+    the spec is the name itself, in any case); ``baseline``: a classical controller (evaluate leaves
+    it out of T(v)).
     """
 
     name: str
     description: str
     load: Callable[[str, "str | None"], Any]
-    path: bool = False
+    is_path: "Callable[[Path], bool] | None" = None
     baseline: bool = False
+
+    @property
+    def path(self) -> bool:
+        """Is the spec of this kind a path (a file or folder) rather than a name?"""
+        return self.is_path is not None
 
     def matches(self, text: str) -> bool:
         """Does the spec ``text`` (stripped) name this kind?"""
-        if self.name == "RUN_DIR":
-            return Path(text).expanduser().is_dir()
-        if self.name == "FILE":
-            return Path(text).expanduser().is_file()
+        if self.is_path is not None:
+            return self.is_path(Path(text).expanduser())
         return text.lower() == self.name
 
 
@@ -134,9 +138,9 @@ POLICY_KINDS: tuple[PolicyKind, ...] = (
                "as 'pretrained')", _load_shipped),
     PolicyKind("lqr", "the gain-scheduled LQR baseline (whipple_rl.control)", _load_baseline_kind, baseline=True),
     PolicyKind("RUN_DIR", "a run folder of 'whipple-rl train' (its policy.pt, else its checkpoints)",
-               _load_run_folder, path=True),
+               _load_run_folder, is_path=Path.is_dir),
     PolicyKind("FILE", "a policy file (from 'whipple-rl export') or a trainer file (checkpoint.pt, "
-               "deployed.pt, a validated snapshot)", _load_file, path=True),
+               "deployed.pt, a validated snapshot)", _load_file, is_path=Path.is_file),
 )
 
 
