@@ -61,13 +61,12 @@ def sigint(handler):
 def workers_ignore_ctrl_c():
     """Worker processes started inside the block start with SIGINT ignored (inherited through fork
     and exec; Python keeps an ignored SIGINT ignored), so that a Ctrl-C to the process group reaches
-    only the main process, which stops the workers itself. Without it the workers died first and the
-    main process could sit waiting for their data (one SIGINT out of four was swallowed that way).
+    only the main process, which stops the workers itself (workers that die first can leave the main
+    process waiting for their data).
 
     SIGINT is ignored in this process only while each ``Process.start()`` runs (the fork, or fork
     and exec), not for the whole block: the block also waits for the workers to build their envs,
-    seconds on a loaded machine, and a Ctrl-C in that wait must still reach the run's handler (it
-    was lost when the whole block ignored SIGINT)."""
+    seconds on a loaded machine, and a Ctrl-C in that wait must still reach the run's handler."""
     import multiprocessing.process as mp_process
 
     original = mp_process.BaseProcess.start
