@@ -88,6 +88,7 @@ nav:
       - Evaluation: evaluation.md
       - Baseline controller: baseline.md
       - Results: results.md
+      - Robustness: robustness.md
       - Learning benchmark: learning-benchmark.md
   - Tutorials:
       - 1. Ride and look: tutorials/01-ride-and-look.md

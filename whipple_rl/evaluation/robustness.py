@@ -121,7 +121,8 @@ class Family:
     def label(self, severity: float) -> str:
         if self.labels:
             return self.labels[int(severity) - 1]
-        return f"{severity:g} {self.unit}"
+        unit = self.unit[:-1] if self.unit.endswith("steps") and float(severity) == 1.0 else self.unit
+        return f"{severity:g} {unit}"
 
 
 FAMILIES: dict[str, Family] = {f.name: f for f in (
