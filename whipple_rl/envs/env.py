@@ -320,7 +320,8 @@ class WhippleBicycleEnv(EnvBase):
                 window_full, solver_failed, clipped) -> TensorDictBase:
         """The step (or reset) output: a TensorDict of the emitted keys, the done keys and the reward
         (None on reset). The float entries are views of one float32 array (kept for a solver failure)."""
-        floats = np.concatenate([q, P, Q, [speed, self._s, self._s_front, t0_rear, t0_front, time]]).astype(np.float32)
+        scalars = [speed, self._s, self._s_front, t0_rear, t0_front, time]
+        floats = np.concatenate([q, P, Q, scalars]).astype(np.float32)
         if self.wrap_wheel_angles:  # theta_R, theta_F in [-pi, pi)
             floats[5:7] = (q[5:7] + math.pi) % (2.0 * math.pi) - math.pi
         self._last_float = floats

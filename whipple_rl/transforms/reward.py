@@ -61,9 +61,9 @@ class PathFollowingReward(Transform):
 
     def compute(self, t0, roll):
         """The reward for distance t0 (m) and roll angle (rad), floats or tensors."""
-        r = self.chi1 * rho_y(t0, self.shape, self.eta_y)
+        r = rho_y(t0, self.shape, self.eta_y)
         if self.chi1 < 1.0:
-            r = r + (1.0 - self.chi1) * rho_roll(roll, self.eta_roll)
+            r = self.chi1 * r + (1.0 - self.chi1) * rho_roll(roll, self.eta_roll)
         return r
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
