@@ -79,6 +79,9 @@ def test_curriculum_runs_through_trainer(tmp_path, monkeypatch):
     assert after and [int(f.stem.split("-")[1]) for f in files] == after
     _, snap = load_deterministic_actor(files[-1])
     assert snap["steps"] == meta["steps"] == after[-1]
+    # each validation records the run time at which it ran (s), growing with the steps
+    walls = [v["wall_seconds"] for v in s["validations"]]
+    assert walls == sorted(walls) and 0 < walls[-1] <= s["wall_seconds"]
 
 
 def test_validation_gap_after_curriculum(tmp_path, monkeypatch):

@@ -429,8 +429,9 @@ class Trainer:
         event = self.curriculum.on_validation(self.steps, success)
         self.schedule.validated(self.steps)
         mean_e = float(np.mean(errors))
-        self.validations.append({"step": self.steps, "part": part, "errors": [round(e, 5) for e in errors],
-                                 "mean_error": round(mean_e, 5), "success": success, "event": event})
+        self.validations.append({"step": self.steps, "wall_seconds": round(self.wall_seconds(), 1), "part": part,
+                                 "errors": [round(e, 5) for e in errors], "mean_error": round(mean_e, 5),
+                                 "success": success, "event": event})
         if success and self.curriculum.complete:
             self.deployed = self._record("curriculum_complete", self.steps, mean_e, True)
             if self.cfg.keep_validated:
