@@ -104,7 +104,7 @@ def test_evaluate_bad_input(args, message, tmp_path, capsys):
 
 
 def test_evaluate_pretrained_missing_is_clear(tmp_path, capsys, monkeypatch):
-    import whipple_rl.explain.policies as policies
+    import whipple_rl.evaluation.policies as policies
 
     monkeypatch.setattr(policies, "PRETRAINED_PATH", tmp_path / "no-agent.pt")
     assert main(["evaluate", "--policy", "pretrained", "--speeds", "4", "--out", str(tmp_path)]) == 2
@@ -154,7 +154,7 @@ def test_explain_lqr_on_the_slalom(tmp_path, capsys):
 
 
 def test_demo_falls_back_to_lqr(tmp_path, capsys, monkeypatch):
-    import whipple_rl.explain.policies as policies
+    import whipple_rl.evaluation.policies as policies
 
     monkeypatch.setattr(policies, "PRETRAINED_PATH", tmp_path / "no-agent.pt")
     out = tmp_path / "demo"
@@ -172,7 +172,7 @@ def test_demo_falls_back_to_lqr(tmp_path, capsys, monkeypatch):
 
 
 def test_demo_without_lqr_uses_a_hand_written_policy(monkeypatch):
-    import whipple_rl.explain.policies as policies
+    import whipple_rl.evaluation.policies as policies
     from whipple_rl.evaluation.demo import choose_policy
     from whipple_rl.evaluation.simple_policy import SteerIntoLeanPolicy
 

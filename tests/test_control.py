@@ -313,7 +313,7 @@ def test_pickles(controller):
 
 
 def test_load_policy_serves_the_baseline():
-    policies = pytest.importorskip("whipple_rl.explain.policies")
+    policies = pytest.importorskip("whipple_rl.evaluation.policies")
     p = policies.load_policy("lqr", settings="alt2")
     assert isinstance(p, LQRController) and p.settings == "alt2"
     assert p.feature_names == feature_names("alt2")

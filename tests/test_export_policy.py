@@ -10,7 +10,7 @@ import torch
 
 from whipple_rl.explain import (PolicyFormatError, PretrainedNotAvailableError, export_policy, load_policy,
                                 read_policy_metadata)
-from whipple_rl.explain.policies import PRETRAINED_PATH, split_policy_list
+from whipple_rl.evaluation.policies import PRETRAINED_PATH, split_policy_list
 from whipple_rl.settings import feature_names
 
 
@@ -138,7 +138,7 @@ def test_unknown_name_and_foreign_files(tmp_path):
 
 
 def test_pretrained_missing_is_clear(tmp_path, monkeypatch):
-    import whipple_rl.explain.policies as policies
+    import whipple_rl.evaluation.policies as policies
 
     monkeypatch.setattr(policies, "PRETRAINED_PATH", tmp_path / "no-agent.pt")
     with pytest.raises(PretrainedNotAvailableError, match="no trained agent is shipped"):
@@ -161,7 +161,7 @@ def test_metadata_with_numpy_values_and_bad_values(tmp_path):
 
 
 def test_baseline_name():
-    from whipple_rl.explain.policies import baseline_name
+    from whipple_rl.evaluation.policies import baseline_name
 
     assert baseline_name(" LQR ") == "lqr" and baseline_name("lqr") == "lqr"
     assert baseline_name("pretrained") is None and baseline_name("runs/prop-0") is None
@@ -169,7 +169,7 @@ def test_baseline_name():
 
 
 def test_policy_kinds_are_one_explicit_list():
-    from whipple_rl.explain.policies import POLICY_KINDS, policy_kind, policy_kinds_text
+    from whipple_rl.evaluation.policies import POLICY_KINDS, policy_kind, policy_kinds_text
 
     names = [k.name for k in POLICY_KINDS]
     assert names[:3] == ["pretrained", "pretrained-prop", "lqr"]
@@ -184,7 +184,7 @@ def test_policy_kinds_are_one_explicit_list():
 
 
 def test_pretrained_prop_is_the_shipped_prop_agent(tmp_path, monkeypatch):
-    import whipple_rl.explain.policies as policies
+    import whipple_rl.evaluation.policies as policies
 
     prop = load_policy("pretrained-prop")
     assert prop.settings == "prop" and prop.feature_names == feature_names("prop")

@@ -21,6 +21,7 @@ FORBIDDEN = {
     "transforms": {"trainers", "control", "evaluation", "explain"},
     "trainers": {"control", "evaluation", "explain"},
     "control": {"envs", "transforms", "trainers", "evaluation", "explain"},
+    "evaluation": {"explain"},
 }
 
 

@@ -306,7 +306,7 @@ def test_without_snapshots_a_deployed_agent_at_the_papers_level_is_an_upper_boun
 
 
 def test_symmetrize_rides_the_mirror_symmetrised_agent_and_the_baseline_as_it_is(tmp_path, monkeypatch):
-    from whipple_rl.explain.symmetry import MirrorSymmetricPolicy
+    from whipple_rl.evaluation.symmetry import MirrorSymmetricPolicy
 
     _tiny_policy(tmp_path / "p.pt", 10)
     seen = []

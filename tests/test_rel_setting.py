@@ -126,7 +126,7 @@ def test_lqr_rides_rel_on_the_linear_stand_in():
 
 def test_wrong_layout_is_a_value_error_naming_both():
     from whipple_rl.evaluation.rides import ride
-    from whipple_rl.explain.policies import load_policy
+    from whipple_rl.evaluation.policies import load_policy
 
     rel, prop = feature_names("rel"), feature_names("prop")
     for policy, settings, got, expected in ((load_lqr("rel"), "prop", rel, prop), (load_lqr("prop"), "rel", prop, rel)):
@@ -159,7 +159,7 @@ def test_train_rel_on_the_stand_in_and_use_its_policy(tmp_path):
     """A short run with settings rel (stand-in env sized to rel's layout, in-process collector), then
     its policy: layout (the feature names SHAP and export use), observation scale, a ride, the layout check."""
     from whipple_rl.evaluation.rides import ride
-    from whipple_rl.explain.policies import load_policy
+    from whipple_rl.evaluation.policies import load_policy
     from whipple_rl.trainers.agent import observation_scale
     from whipple_rl.trainers.standin import standin_config
     from whipple_rl.trainers.trainer import train
@@ -193,7 +193,7 @@ def test_cli_train_accepts_rel(tmp_path):
 def test_cli_train_rel_real_env(tmp_path):
     """``whipple-rl train --settings rel`` on the bicycle: a few hundred steps, one worker."""
     from whipple_rl.cli import main
-    from whipple_rl.explain.policies import load_policy
+    from whipple_rl.evaluation.policies import load_policy
 
     out = tmp_path / "rel"
     assert main(["train", "--settings", "rel", "--total-steps", "200", "--out", str(out), "--workers", "1",

@@ -9,7 +9,7 @@ from tensordict import TensorDict
 from whipple_rl.cli import main
 from whipple_rl.explain import load_policy, read_policy_metadata
 from whipple_rl.policy_file import TorchPolicy
-from whipple_rl.explain.symmetry import MirrorSymmetricPolicy, SymmetrizedActor
+from whipple_rl.evaluation.symmetry import MirrorSymmetricPolicy, SymmetrizedActor
 from whipple_rl.settings import feature_names, mirror_signs, mirror_signs_for
 from whipple_rl.trainers import checkpoint as ckpt
 from whipple_rl.trainers.agent import deterministic_actor

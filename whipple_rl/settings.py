@@ -134,7 +134,7 @@ def feature_names(settings: "str | Settings") -> list[str]:
 #: position, yaw (angle or its sine), roll, steer and their rates, the signed preview distances, and
 #: the heading error and lateral offset relative to the path (the mirrored path turns the other way).
 #: The bicycle is symmetric about its own x-z plane, so a mirrored ride with the negated steering set
-#: angle is a ride of the same bicycle (whipple_rl.explain.symmetry, trainers.augment).
+#: angle is a ride of the same bicycle (whipple_rl.evaluation.symmetry, trainers.augment).
 MIRROR_ODD_FEATURES = frozenset({"y_P", "yaw", "yaw_y", "roll", "steer", "roll_rate", "steer_rate",
                                  "heading_error", "lateral_offset"} | set(preview_names()))
 #: features that the mirror image keeps: x position, cos yaw, wheel angles, the front wheel rate and speed

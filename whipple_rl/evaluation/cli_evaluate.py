@@ -45,7 +45,7 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
     import whipple_rl
     from whipple_rl.evaluation.metrics import aggregate_T, parse_speeds, policy_summary
     from whipple_rl.evaluation.sweeps import parse_path_kinds, rows_without_results, sweep
-    from whipple_rl.explain.policies import load_policy
+    from whipple_rl.evaluation.policies import load_policy
 
     speeds = parse_speeds(speeds)
     custom_path = None
@@ -71,7 +71,7 @@ def evaluate(policies, speeds, paths, out, seed=0, n_random=1, random_duration=3
         rows = _custom_path_rows(policies, labels, custom_path, paths[0], speeds, settings, workers, progress)
     wall = time.perf_counter() - start
     rows = rows_without_results(rows)
-    from whipple_rl.explain.policies import baseline_name
+    from whipple_rl.evaluation.policies import baseline_name
 
     by_settings: dict[str, list[str]] = {}
     agents: list[str] = []
@@ -160,7 +160,7 @@ def write_training_figures(policies, labels, out):
 
 
 def run(args) -> int:
-    from whipple_rl.explain.policies import split_policy_list
+    from whipple_rl.evaluation.policies import split_policy_list
 
     try:
         policies = split_policy_list(args.policy)

@@ -74,7 +74,7 @@ def robustness(policies, out, quick=False, families=None, path_file=None, speeds
 
 def run(args) -> int:
     from whipple_rl.evaluation.robustness import format_table
-    from whipple_rl.explain.policies import split_policy_list
+    from whipple_rl.evaluation.policies import split_policy_list
 
     try:
         policies = split_policy_list(args.policy)

@@ -24,7 +24,7 @@ def add_arguments(parser) -> None:
 
 def choose_policy(spec: str):
     """(policy spec or object, label, notices): ``spec`` if it loads, else lqr, else a hand-written policy."""
-    from whipple_rl.explain.policies import PretrainedNotAvailableError, load_policy
+    from whipple_rl.evaluation.policies import PretrainedNotAvailableError, load_policy
 
     notices = []
     try:

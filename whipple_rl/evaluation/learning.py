@@ -60,7 +60,7 @@ BUDGET_VALIDATION_STEPS_PER_S = 1000.0
 class EvaluationPlan:
     """Which rides an agent is judged on: the benchmark path once around at ``speeds`` (m/s) and
     ``random_rides`` random paths per speed (30 s, path seed ``random_seed``); with ``symmetrize``
-    the agents ride mirror-symmetrised (``explain.symmetry.MirrorSymmetricPolicy``, as
+    the agents ride mirror-symmetrised (``evaluation.symmetry.MirrorSymmetricPolicy``, as
     ``whipple-rl export --symmetrize`` ships them), baselines as they are."""
 
     name: str = "paper"
@@ -195,8 +195,8 @@ def _as_ridden(specs: Sequence, symmetrize: bool) -> list:
     """The policies as a sweep rides them: the specs themselves, or their mirror-symmetrised form."""
     if not symmetrize:
         return list(specs)
-    from whipple_rl.explain.policies import load_policy
-    from whipple_rl.explain.symmetry import MirrorSymmetricPolicy
+    from whipple_rl.evaluation.policies import load_policy
+    from whipple_rl.evaluation.symmetry import MirrorSymmetricPolicy
 
     return [MirrorSymmetricPolicy(load_policy(p)) for p in specs]
 

@@ -182,7 +182,7 @@ def ride(policy, path, speed: float, duration: float | None = None, settings: st
     import torch
 
     from whipple_rl.envs import ETA_ROLL, ETA_Y
-    from whipple_rl.explain.policies import load_policy
+    from whipple_rl.evaluation.policies import load_policy
 
     speed = check_speed(speed)
     if duration is not None and not (math.isfinite(float(duration)) and float(duration) > 0):

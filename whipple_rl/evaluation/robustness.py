@@ -264,7 +264,7 @@ _ENVS: dict[tuple, Any] = {}
 
 
 def _policy(job: RobustJob):
-    from whipple_rl.explain.policies import load_policy
+    from whipple_rl.evaluation.policies import load_policy
 
     if isinstance(job.policy, str):
         key = f"{job.policy}|{job.settings}"
@@ -381,7 +381,7 @@ def run_suite(policies: Sequence[Any], labels: Sequence[str] | None = None, quic
     (default ``min(2, cpu count)``; 1 rides in this process). Returns ``{"results": rows per cell,
     "rides": rows per ride, "wall_time_s", "quick", "families", "plan"}``.
     """
-    from whipple_rl.explain.policies import load_policy
+    from whipple_rl.evaluation.policies import load_policy
 
     labels = list(labels) if labels is not None else [str(p) if isinstance(p, str) else
                                                       (getattr(p, "source", "") or f"policy{i}")

@@ -70,12 +70,12 @@ def rank_candidates(candidates: Sequence[str], speeds=SELECTION_SPEEDS, paths=("
                     progress: bool = True, symmetrize: bool = False) -> tuple[list[CandidateScore], list[dict]]:
     """Ride every candidate on the same rides; returns (scores best first, sweep rows).
 
-    symmetrize: ride each candidate's mirror-symmetrised policy (``explain.symmetry``), as
+    symmetrize: ride each candidate's mirror-symmetrised policy (``evaluation.symmetry``), as
     ``whipple-rl export --symmetrize`` would ship it; the labels stay the candidates' specs.
     """
     from whipple_rl.evaluation.metrics import parse_speeds
     from whipple_rl.evaluation.sweeps import parse_path_kinds, rows_without_results, sweep
-    from whipple_rl.explain.policies import load_policy
+    from whipple_rl.evaluation.policies import load_policy
 
     candidates = list(candidates)
     if len(set(candidates)) != len(candidates):
@@ -83,7 +83,7 @@ def rank_candidates(candidates: Sequence[str], speeds=SELECTION_SPEEDS, paths=("
     loaded = [load_policy(spec) for spec in candidates]   # fail on a bad file before any ride
     policies = candidates
     if symmetrize:
-        from whipple_rl.explain.symmetry import MirrorSymmetricPolicy
+        from whipple_rl.evaluation.symmetry import MirrorSymmetricPolicy
 
         policies = [MirrorSymmetricPolicy(p) for p in loaded]
     rows = sweep(policies, parse_speeds(speeds), parse_path_kinds(paths), labels=candidates, seed=seed,

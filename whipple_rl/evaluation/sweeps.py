@@ -62,7 +62,7 @@ _POLICY_CACHE: dict[str, Any] = {}
 
 
 def _policy_for(job: RideJob):
-    from whipple_rl.explain.policies import load_policy
+    from whipple_rl.evaluation.policies import load_policy
 
     if isinstance(job.policy, str):
         key = f"{job.policy}|{job.settings}"

@@ -5,7 +5,7 @@ policy files); the policy file format itself is ``whipple_rl.policy_file`` (re-e
 ``load_policy`` and ``export_policy`` import torch only when called; SHAP is imported only by
 :func:`explain_policy`.
 """
-from whipple_rl.explain.policies import (POLICY_KINDS, PRETRAINED_PATH, PRETRAINED_PROP_PATH, PolicyKind,
+from whipple_rl.evaluation.policies import (POLICY_KINDS, PRETRAINED_PATH, PRETRAINED_PROP_PATH, PolicyKind,
                                          PretrainedNotAvailableError, check_layout, load_policy, policy_kind,
                                          split_policy_list)
 from whipple_rl.policy_file import (PolicyFormatError, TorchPolicy, export_policy, live_policy, load_policy_file,

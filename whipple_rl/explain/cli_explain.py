@@ -129,7 +129,7 @@ def run(args) -> int:
                            n_background=args.n_background, seed=args.seed, settings=args.settings)
             source = f"the benchmark slalom at {speed:g} m/s"
         else:
-            from whipple_rl.explain.policies import load_policy
+            from whipple_rl.evaluation.policies import load_policy
 
             policy = load_policy(args.policy, settings=args.settings)
             if args.observations is not None:

@@ -16,7 +16,7 @@ def add_arguments(parser) -> None:
                         help="extra metadata to record in the file (repeatable), e.g. --meta note=...")
     parser.add_argument("--symmetrize", action="store_true",
                         help="export the mirror-symmetrised actor (a(obs) - a(mirror(obs))) / 2 "
-                             "(whipple_rl.explain.symmetry)")
+                             "(whipple_rl.evaluation.symmetry)")
 
 
 def parse_meta(items) -> dict:
@@ -63,7 +63,7 @@ def _run_summary(source) -> dict:
 def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=False):
     """Export the deployed actor of ``source`` to ``out``; returns (path, metadata).
 
-    symmetrize: write the mirror-symmetrised actor instead (``explain.symmetry.SymmetrizedActor``);
+    symmetrize: write the mirror-symmetrised actor instead (``evaluation.symmetry.SymmetrizedActor``);
     the metadata then says ``mirror_symmetrized: true``.
 
     The metadata holds the deployed record (settings, seed, steps of the deployed actor, validation
@@ -90,7 +90,7 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
     meta.update(extra_meta or {})
     meta["source"] = str(source)
     if symmetrize:
-        from whipple_rl.explain.symmetry import SymmetrizedActor
+        from whipple_rl.evaluation.symmetry import SymmetrizedActor
         from whipple_rl.settings import mirror_signs
 
         module = SymmetrizedActor(module, mirror_signs(settings_name))

@@ -114,7 +114,7 @@ def explain_policy(policy, speed: float = 4.0, out: str | Path | None = None, ma
     (``{"ranking": [{"feature", "mean_abs_shap"}, ...], ...}``).
     """
     from whipple_rl.evaluation.rides import ride
-    from whipple_rl.explain.policies import load_policy
+    from whipple_rl.evaluation.policies import load_policy
     from whipple_rl.paths import benchmark_path
 
     policy = load_policy(policy, settings=settings)
