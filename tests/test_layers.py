@@ -16,6 +16,7 @@ FORBIDDEN = {
     "paths": {"bicycle", "envs", "transforms", "trainers", "control", "evaluation", "explain"},
     "settings": {"envs", "transforms", "trainers", "control", "evaluation", "explain"},
     "assets": {"bicycle", "paths", "envs", "transforms", "trainers", "control", "evaluation", "explain"},
+    "scenarios": {"paths", "envs", "transforms", "trainers", "control", "evaluation", "explain"},
     "policy_file": {"envs", "transforms", "trainers", "control", "evaluation", "explain"},
     "envs": {"trainers", "control", "evaluation", "explain"},
     "transforms": {"trainers", "control", "evaluation", "explain"},
