@@ -150,6 +150,9 @@ class WhippleBicycleEnv(EnvBase):
         self._last_float = np.zeros(sum(_FLOAT_SIZES), dtype=np.float32)
         self._reset_count = 0
         self._clip_offset = 0
+        self._nominal = (self.params, self.config.drive)
+        self._next_bicycle = None       # (params, drive) for the next reset (set_bicycle)
+        self._pushes = None             # lateral pushes of the rides (set_bicycle)
 
     # ------------------------------------------------------------------ specs
     def _set_emitted(self, keys) -> None:
@@ -208,6 +211,28 @@ class WhippleBicycleEnv(EnvBase):
         """The current reset options."""
         return dict(path=self._path_option, speed=self._speed_option, initial_state=self._initial_state,
                     max_episode_steps=self._max_episode_steps)
+
+    def set_bicycle(self, params=None, drive=None, pushes=None) -> None:
+        """Ride another bicycle, steering drive and pushes from the next reset on (domain
+        randomisation, robustness rides).
+
+        params: ``BicycleParameters``; drive: ``SteeringDrive``; None: those the env was made with
+        (``set_bicycle()`` goes back to nominal). pushes: an object with ``force_at(t)`` -> lateral
+        force in N (positive to the left) on the rear frame at time t s of the ride, e.g. a
+        ``whipple_rl.scenarios.LateralPushes``; None: no pushes. A changed bicycle or drive rebuilds
+        the Exudyn system at that reset (about 5 ms on one core).
+        """
+        from ..bicycle import BicycleParameters, SteeringDrive
+
+        params = self._nominal[0] if params is None else params
+        drive = self._nominal[1] if drive is None else drive
+        if not isinstance(params, BicycleParameters) or not isinstance(drive, SteeringDrive):
+            raise ValueError(f"set_bicycle takes a BicycleParameters and a SteeringDrive, got "
+                             f"{type(params).__name__} and {type(drive).__name__}")
+        if pushes is not None and not callable(getattr(pushes, "force_at", None)):
+            raise ValueError(f"pushes must have force_at(t) (e.g. a LateralPushes) or be None, got {pushes!r}")
+        self._next_bicycle = (params, drive)
+        self._pushes = pushes
 
     def reset_windows(self) -> None:
         """Restart the paper's episode-window clock (window_step = 0) at the next step."""
@@ -289,6 +314,8 @@ class WhippleBicycleEnv(EnvBase):
                                        heading=path.start_heading, closed=False)
 
     def _reset(self, tensordict: Optional[TensorDictBase] = None, **kwargs) -> TensorDictBase:
+        if self._next_bicycle is not None:
+            self._rebuild(*self._next_bicycle)
         q0, path = self._initial_q()
         self.sim.reset(q0)
         self.path = path
@@ -304,6 +331,20 @@ class WhippleBicycleEnv(EnvBase):
         return self._output(np.asarray(self.sim.q, dtype=float), P, Q, float(self.sim.speed),
                             float(self.sim.time), *self._distances(P, Q), reward=None, terminated=False, truncated=False,
                             window_end=False, window_full=False, solver_failed=False, clipped=False)
+
+    def _rebuild(self, params, drive) -> None:
+        """A new simulation of ``params`` and ``drive`` (nothing when both are those of the current one)."""
+        import dataclasses
+
+        from ..bicycle import BicycleSimulation
+
+        self._next_bicycle = None
+        if params == self.params and drive == self.config.drive:
+            return
+        clips = int(self.sim.clip_count)
+        self.params, self.config = params, dataclasses.replace(self.config, drive=drive)
+        self.sim = BicycleSimulation(self.params, self.config)
+        self.sim.clip_count = clips
 
     def _distances(self, P, Q) -> tuple[float, float]:
         """d(P, P_P0) and d(Q, P_Q0) in m for the current arc lengths (the second is 0 when the front
@@ -347,6 +388,8 @@ class WhippleBicycleEnv(EnvBase):
         steer_set = action.item()
         if not math.isfinite(steer_set):
             raise ValueError(f"action must be finite, got {steer_set!r}")
+        if self._pushes is not None:
+            self.sim.set_lateral_force(self._pushes.force_at(self.sim.time))
         res = self.sim.step(steer_set)
         q = np.asarray(res.q, dtype=float)
         P = np.asarray(res.rear_contact, dtype=float)
