@@ -5,6 +5,7 @@ also reads the env's path (``find_base_env(self).path``). Compose your own the s
 (docs/custom-transforms.md).
 """
 from ._common import find_base_env
+from .noise import SensorNoise
 from .observation import ObservationVector
 from .preview import PathPreview, preview_spacing
 from .select import KeepKeys
@@ -14,5 +15,5 @@ from .termination import PathTermination
 from .yaw import YawUnitVector
 
 __all__ = ["YawUnitVector", "PathPreview", "PathRelativeState", "PathFollowingReward", "ObservationVector",
-           "PathTermination", "KeepKeys",
+           "PathTermination", "KeepKeys", "SensorNoise",
            "find_base_env", "preview_spacing", "rho_y", "rho_roll", "ETA_Y", "ETA_ROLL"]
