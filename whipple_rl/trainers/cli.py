@@ -23,6 +23,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mirror-augment", action="store_true",
                         help="store every transition with its mirror image (y -> -y, steering negated) in "
                              "the replay buffer")
+    parser.add_argument("--randomize", default="none", metavar="NONE|PRESET|FILE.json",
+                        help="domain randomisation of the training rides: none (default), default (the named "
+                             "ranges of docs/robustness.md) or a JSON file of DomainRandomization fields; "
+                             "validation rides stay nominal")
     parser.add_argument("--init-actor", default=None, metavar="SOURCE",
                         help="start from a trained actor instead of a random one: 'pretrained', a run folder, "
                              "a deployed.pt / validated snapshot / checkpoint.pt, or an exported policy file "
@@ -60,6 +64,7 @@ def config_from_args(args: argparse.Namespace):
     from whipple_rl.settings import get_settings
 
     from .presets import get_preset
+    from .randomization import randomization_from_spec
     from .trainer import TrainConfig
 
     get_settings(args.settings)  # ValueError listing the valid names
@@ -78,6 +83,7 @@ def config_from_args(args: argparse.Namespace):
         raise ValueError(f"--validation-gap-after-curriculum must be >= 0, got {gap}")
     if args.total_steps < 0:
         raise ValueError(f"--total-steps must be >= 0, got {args.total_steps}")
+    randomization = randomization_from_spec(getattr(args, "randomize", "none"))  # ValueError naming the choices
     extra = {}
     if getattr(args, "standin_env", False):
         from .standin import StandinRanges, make_standin_env
@@ -89,7 +95,7 @@ def config_from_args(args: argparse.Namespace):
                        keep_validated=args.keep_validated, mirror_augment=args.mirror_augment,
                        init_actor=args.init_actor, start_part=args.start_part, critic_warmup=args.critic_warmup,
                        actor_lr=args.actor_lr, min_gap_complete=gap, compile_update=args.compile,
-                       command=_command_line(args), **extra)
+                       randomization=randomization, command=_command_line(args), **extra)
 
 
 def _command_line(args: argparse.Namespace) -> str:
@@ -106,6 +112,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts.append("--keep-validated")
     if args.mirror_augment:
         parts.append("--mirror-augment")
+    if getattr(args, "randomize", "none") != "none":
+        parts += ["--randomize", args.randomize]
     if args.init_actor is not None:
         parts += ["--init-actor", args.init_actor]
     if args.start_part != 1:

@@ -82,15 +82,28 @@ def workers_ignore_ctrl_c():
         mp_process.BaseProcess.start = original
 
 
-def worker_env(factory, settings, seed, env_kwargs, shared=None, for_part=None, lerp=None):
+def worker_env(factory, settings, seed, env_kwargs, shared=None, for_part=None, lerp=None, randomization=None):
     """An env for a collector worker: only the keys learning needs leave it (less copying between
-    processes); with ``shared``, a ``CurriculumSync`` transform applies the published ranges."""
+    processes); with ``shared``, a ``CurriculumSync`` transform applies the published ranges; with
+    ``randomization`` (a ``DomainRandomization``), ``RandomizeRides`` draws each ride's bicycle,
+    drive, pushes and noise scale (seeded from ``seed``) and ``SensorNoise`` noises the observation."""
     from torchrl.envs import Compose, SelectTransform, TransformedEnv
 
     from .sync import CurriculumSync
 
     env = factory(settings, seed=seed, **env_kwargs)
     transforms = [SelectTransform("observation", "reward", "done", "terminated", "truncated")]
+    if randomization is not None:
+        from whipple_rl.scenarios import sensor_std
+        from whipple_rl.settings import feature_names
+        from whipple_rl.transforms import SensorNoise
+
+        from .randomization import RandomizeRides
+
+        noise = None
+        if randomization.noise_scale[1] > 0:
+            noise = SensorNoise([sensor_std(n) for n in feature_names(settings)], seed=seed)
+        transforms[:0] = [RandomizeRides(randomization, seed, noise)] + ([noise] if noise is not None else [])
     if shared is not None:
         transforms.insert(0, CurriculumSync(shared, for_part, lerp))
     return TransformedEnv(env, Compose(*transforms))
@@ -128,7 +141,8 @@ class Collection:
 
             self.shared = SharedCurriculum(out / ".curriculum.shm", create=True)
             fns = [functools.partial(worker_env, factory, cfg.settings, seed_base + i, cfg.env_kwargs,
-                                     self.shared, cfg.for_part, cfg.lerp) for i in range(p.workers)]
+                                     self.shared, cfg.for_part, cfg.lerp, cfg.randomization)
+                   for i in range(p.workers)]
             from torchrl.weight_update import SharedMemWeightSyncScheme
 
             # atomic: the workers copy new weights at sync_weights() (after each batch of updates)
@@ -139,8 +153,8 @@ class Collection:
         from torchrl.collectors import Collector
         from torchrl.envs import ParallelEnv
 
-        fns = [functools.partial(worker_env, factory, cfg.settings, seed_base + i, cfg.env_kwargs)
-               for i in range(p.workers)]
+        fns = [functools.partial(worker_env, factory, cfg.settings, seed_base + i, cfg.env_kwargs,
+                                 randomization=cfg.randomization) for i in range(p.workers)]
         self.env = fns[0]() if p.workers == 1 else ParallelEnv(p.workers, fns, mp_start_method="spawn")
         if self.overlap:  # the collector thread gets its own copy of the actor
             policy, self.net = build_actor(n_obs, p.hidden, obs_scale=obs_scale)

@@ -35,6 +35,7 @@ from .compiled_loss import CompiledSACLoss
 from .collection import REPLAY_KEYS, Collection, default_env_factory, sigint, workers_ignore_ctrl_c
 from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, validation_success
 from .presets import PRESETS, Preset
+from .randomization import DomainRandomization
 from .validation import better_fallback, validation_errors
 
 EXIT_OK, EXIT_ERROR, EXIT_NAN = 0, 2, 3
@@ -79,6 +80,8 @@ class TrainConfig:
     keep_validated: bool = False       # also write every successful validation after the curriculum end
                                        # to OUT/validated/step-NNNNNNNNN.pt (deployed.pt format, ~50 kB each)
     mirror_augment: bool = False       # store every transition with its mirror image (trainers.augment)
+    randomization: DomainRandomization | None = None   # domain randomisation of the training rides
+                                       # (trainers.randomization); validation rides stay nominal
     # starting from a trained actor (fine-tuning); ignored on resume
     init_actor: str | None = None      # checkpoint.initial_actor_state source: "pretrained", a run, a file
     start_part: int = 1                # curriculum part of the first resets (4: the full ranges at once)
@@ -260,6 +263,10 @@ class Trainer:
 
     # -- state ----------------------------------------------------------------------------------
     def _restore(self, d: dict) -> None:
+        mine = None if self.cfg.randomization is None else self.cfg.randomization.to_dict()
+        if "randomization" in d and d["randomization"] != mine:   # older checkpoints have no entry
+            raise ckpt.CheckpointError(f"the run in {str(self.out)!r} was trained with randomization "
+                                       f"{d['randomization']}, not {mine}; resume with the same --randomize")
         self.sac.loss.load_state_dict(d["loss"])
         self.sac.optim_actor.load_state_dict(d["optim_actor"])
         self.sac.optim_critic.load_state_dict(d["optim_critic"])
@@ -354,6 +361,7 @@ class Trainer:
             "rng": ckpt.rng_state(),
             "buffer": bool(self.cfg.save_buffer),
             "start": self.start_info,
+            "randomization": None if self.cfg.randomization is None else self.cfg.randomization.to_dict(),
         }
         if self.cfg.save_buffer:
             ckpt.save_buffer_atomic(self.rb, self.out / "buffer")
@@ -379,6 +387,7 @@ class Trainer:
         return {
             "status": status, "settings": self.cfg.settings, "preset": self.preset.name, "seed": self.cfg.seed,
             "command": self.cfg.command, "mirror_augment": bool(self.cfg.mirror_augment),
+            "randomization": None if self.cfg.randomization is None else self.cfg.randomization.to_dict(),
             "start": getattr(self, "start_info", None), "critic_warmup": int(self.cfg.critic_warmup),
             "actor_lr": self.cfg.actor_lr,
             "validation_gap": int(self.cfg.min_gap), "validation_gap_after_curriculum": self.cfg.min_gap_complete,
@@ -628,6 +637,8 @@ class Trainer:
                 "steps_to_curriculum_end": self.curriculum.state.steps_to_end}
         if self.cfg.command:
             meta["command"] = self.cfg.command
+        if self.cfg.randomization is not None:
+            meta["randomization"] = self.cfg.randomization.to_dict()
         try:
             ckpt.export_deployed(self._deployed_for_export(), self.cfg.settings, self.out / "policy.pt", meta)
         except Exception as exc:  # export problems must not lose the run
