@@ -151,8 +151,8 @@ class WhippleBicycleEnv(EnvBase):
         self._reset_count = 0
         self._clip_offset = 0
         self._nominal = (self.params, self.config.drive)
-        self._next_bicycle = None       # (params, drive) for the next reset (set_bicycle)
-        self._pushes = None             # lateral pushes of the rides (set_bicycle)
+        self._next_bicycle = None       # (params, drive, pushes) for the next reset (set_bicycle)
+        self._pushes = None             # lateral pushes of the current ride (set_bicycle)
 
     # ------------------------------------------------------------------ specs
     def _set_emitted(self, keys) -> None:
@@ -231,8 +231,7 @@ class WhippleBicycleEnv(EnvBase):
                              f"{type(params).__name__} and {type(drive).__name__}")
         if pushes is not None and not callable(getattr(pushes, "force_at", None)):
             raise ValueError(f"pushes must have force_at(t) (e.g. a LateralPushes) or be None, got {pushes!r}")
-        self._next_bicycle = (params, drive)
-        self._pushes = pushes
+        self._next_bicycle = (params, drive, pushes)
 
     def reset_windows(self) -> None:
         """Restart the paper's episode-window clock (window_step = 0) at the next step."""
@@ -332,13 +331,13 @@ class WhippleBicycleEnv(EnvBase):
                             float(self.sim.time), *self._distances(P, Q), reward=None, terminated=False, truncated=False,
                             window_end=False, window_full=False, solver_failed=False, clipped=False)
 
-    def _rebuild(self, params, drive) -> None:
-        """A new simulation of ``params`` and ``drive`` (nothing when both are those of the current one)."""
+    def _rebuild(self, params, drive, pushes) -> None:
+        """The pushes, and a new simulation of ``params`` and ``drive`` unless both are the current ones."""
         import dataclasses
 
         from ..bicycle import BicycleSimulation
 
-        self._next_bicycle = None
+        self._next_bicycle, self._pushes = None, pushes
         if params == self.params and drive == self.config.drive:
             return
         clips = int(self.sim.clip_count)
