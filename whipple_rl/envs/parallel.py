@@ -16,8 +16,8 @@ def make_parallel_env(num_workers: int = 2, settings="prop", seed: Optional[int]
     called on every worker (``penv.set_reset_ranges(r)``; start the env first, e.g. with a reset).
 
     TorchRL's ParallelEnv waits for its workers by polling, so its parent process keeps a core busy:
-    it pays off only with more cores than workers. Training collects with TorchRL's collectors instead
-    (``whipple_rl.trainers``)."""
+    it pays off only with more cores than workers. The ``fast`` training preset collects with TorchRL's
+    ``MultiAsyncCollector`` instead (``whipple_rl.trainers.presets``)."""
     if not (isinstance(num_workers, int) and num_workers >= 1):
         raise ValueError(f"num_workers must be an int >= 1, got {num_workers!r}")
     fns = [functools.partial(make_env, settings, seed=None if seed is None else seed + i, keys=keys,
