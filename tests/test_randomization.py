@@ -179,3 +179,6 @@ def test_cli_train_records_the_randomization(tmp_path, capsys):
     assert "resume with the same --randomize" in capsys.readouterr().err
     assert main(["train", "--standin-env", "--total-steps", "10", "--out", str(tmp_path / "x"),
                  "--randomize", "heavy"]) == 2
+    assert main(["train", "--standin-env", "--total-steps", "10", "--out", str(tmp_path / "y"),
+                 "--randomize", "default"]) == 2              # the stand-in has no bicycle to change
+    assert "has no set_bicycle" in capsys.readouterr().err

@@ -145,6 +145,9 @@ class Trainer:
 
     def _setup(self) -> None:
         cfg, p = self.cfg, self.preset
+        if cfg.randomization is not None and not isinstance(cfg.randomization, DomainRandomization):
+            raise ValueError(f"TrainConfig.randomization must be a DomainRandomization or None, "
+                             f"got {type(cfg.randomization).__name__}")
         ck_path = self.out / ckpt.CHECKPOINT_NAME
         self._resume_data = None
         if cfg.resume:
@@ -159,6 +162,10 @@ class Trainer:
         torch.set_num_threads(p.torch_threads)
         self.val_env = self._factory()(cfg.settings, seed=cfg.seed * 7919 + 104_729, **cfg.env_kwargs)
         self.n_obs = int(self.val_env.observation_spec["observation"].shape[-1])
+        base = getattr(self.val_env, "base_env", self.val_env)   # the workers' envs are made alike
+        if cfg.randomization is not None and cfg.randomization.changes_bicycle() and not hasattr(base, "set_bicycle"):
+            raise ValueError(f"the randomization changes the bicycle, but {type(base).__name__} has no "
+                             "set_bicycle (randomize only noise_scale with this env)")
         self.obs_scale = observation_scale(cfg.settings, self.n_obs) if p.scale_observations else None
         self.sac = build_sac(self.n_obs, p, obs_scale=self.obs_scale, fused=cfg.compile_update)
         self.loss_fn = CompiledSACLoss(self.sac.loss, compile=True) if cfg.compile_update else None
