@@ -367,14 +367,15 @@ class WhippleBicycleEnv(EnvBase):
         self._last_float = floats
         ints = [self._ride_step, self._window_step, self._full_windows, int(self.sim.clip_count) - self._clip_offset]
         bools = [window_end, window_full, solver_failed, clipped, terminated, truncated, terminated or truncated]
+        # torch.from_numpy(np.array(...)) costs a third of torch.tensor(...) for these short lists
         entries = dict(zip(_FLOAT_KEYS, torch.from_numpy(floats).split(_FLOAT_SIZES)))
-        entries.update(zip(INT_KEYS, torch.tensor(ints, dtype=torch.int64).split(1)))
-        entries.update(zip(BOOL_KEYS + _DONE_KEYS, torch.tensor(bools, dtype=torch.bool).split(1)))
+        entries.update(zip(INT_KEYS, torch.from_numpy(np.array(ints, dtype=np.int64)).view(-1, 1).unbind(0)))
+        entries.update(zip(BOOL_KEYS + _DONE_KEYS, torch.from_numpy(np.array(bools)).view(-1, 1).unbind(0)))
         out = TensorDict({key: entries[key] for key in self._output_keys}, batch_size=())
         if reward is not None:  # None on reset (no reward there)
             if math.isnan(reward):
                 reward = min(1.0, max(0.0, (self.eta_y - t0_rear) / self.eta_y))
-            out.set("reward", torch.tensor([reward], dtype=torch.float32))
+            out.set("reward", torch.from_numpy(np.array([reward], dtype=np.float32)))
         return out
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
