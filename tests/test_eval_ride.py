@@ -114,3 +114,12 @@ def test_segment_metrics_of_a_ride(tmp_path):
         from dataclasses import replace
 
         replace(r, path=None).segment_metrics()
+
+
+def test_worker_policy_loads_a_named_policy_once_per_process():
+    from whipple_rl.evaluation.sweeps import worker_policy
+
+    first = worker_policy("lqr", "prop")
+    assert worker_policy("lqr", "prop") is first
+    assert first.settings == "prop"
+    assert worker_policy("lqr", "rel") is not first

@@ -259,19 +259,7 @@ def _speed_index(speed: float) -> int:
 
 
 # ---------------------------------------------------------------------------- one ride (in a worker)
-_POLICIES: dict[str, Any] = {}
 _ENVS: dict[tuple, Any] = {}
-
-
-def _policy(job: RobustJob):
-    from whipple_rl.evaluation.policies import load_policy
-
-    if isinstance(job.policy, str):
-        key = f"{job.policy}|{job.settings}"
-        if key not in _POLICIES:
-            _POLICIES[key] = load_policy(job.policy, settings=job.settings)
-        return _POLICIES[key]
-    return load_policy(job.policy, settings=job.settings)
 
 
 def _env(settings: str, scenario: Scenario):
@@ -296,10 +284,10 @@ def _failure_kind(reason: str) -> str:
 def run_job(job: RobustJob) -> dict:
     """Ride one job; its row (``failure_kind`` "" when the ride did not fail)."""
     from whipple_rl.evaluation.rides import ride
-    from whipple_rl.evaluation.sweeps import random_eval_path
+    from whipple_rl.evaluation.sweeps import random_eval_path, worker_policy
     from whipple_rl.paths import benchmark_path
 
-    policy = _policy(job)
+    policy = worker_policy(job.policy, job.settings)
     settings = job.settings or policy.settings
     sc = job.scenario
     if job.path_kind == "benchmark":

@@ -61,15 +61,17 @@ def random_eval_path(seed: int, speed_index: int = 0, repeat: int = 0, duration:
 _POLICY_CACHE: dict[str, Any] = {}
 
 
-def _policy_for(job: RideJob):
+def worker_policy(policy, settings: str):
+    """``load_policy(policy, settings=settings)``, loaded once per process for a policy named by a
+    string (ride processes ride many jobs of the same policy)."""
     from whipple_rl.evaluation.policies import load_policy
 
-    if isinstance(job.policy, str):
-        key = f"{job.policy}|{job.settings}"
+    if isinstance(policy, str):
+        key = f"{policy}|{settings}"
         if key not in _POLICY_CACHE:
-            _POLICY_CACHE[key] = load_policy(job.policy, settings=job.settings)
+            _POLICY_CACHE[key] = load_policy(policy, settings=settings)
         return _POLICY_CACHE[key]
-    return load_policy(job.policy, settings=job.settings)
+    return load_policy(policy, settings=settings)
 
 
 def run_job(job: RideJob, speed_index: int = 0, on_steps=None) -> dict:
@@ -83,7 +85,7 @@ def run_job(job: RideJob, speed_index: int = 0, on_steps=None) -> dict:
     from whipple_rl.evaluation.rides import ride
     from whipple_rl.paths import benchmark_path
 
-    policy = _policy_for(job)
+    policy = worker_policy(job.policy, job.settings)
     if job.path == "benchmark":
         path = benchmark_path()
         duration = job.duration
