@@ -71,3 +71,19 @@ def test_uncompiled_wrapper_is_the_eager_loss():
     wrapped = CompiledSACLoss(sac.loss, compile=False)(_batch(7))
     for key in LOSS_KEYS:
         torch.testing.assert_close(wrapped[key], direct[key], msg=key)
+
+
+@pytest.mark.slow
+def test_a_compiled_run_reports_its_compile_time(tmp_path):
+    """``TrainConfig(compile_update=True)``: the run learns through the compiled loss and shows the
+    first update (the compilation) in its profile."""
+    from whipple_rl.trainers.standin import standin_config
+    from whipple_rl.trainers.trainer import train
+
+    preset = PRESETS["fast"].with_(hidden=(16, 16), batch_size=32, init_random_frames=200, workers=1,
+                                   collector="parallel", frames_per_batch=100, buffer_size=10_000)
+    res = train(standin_config(tmp_path, total_steps=600, preset=preset, compile_update=True))
+    s = res.summary
+    assert res.status == "done" and s["compile_update"] is True
+    assert s["updates"] == pytest.approx((600 - 200) * 0.25, abs=30)
+    assert 0 < s["profile_seconds"]["compile"] <= s["profile_seconds"]["updates"]
