@@ -19,18 +19,12 @@ import torch
 
 def update_ms(hidden: tuple[int, ...], batch: int = 256, n_obs: int = 16, reps: int = 60) -> float:
     """Median wall time of one SAC update (ms) with networks ``hidden``."""
-    from tensordict import TensorDict
-
-    from whipple_rl.trainers.presets import PRESETS
     from whipple_rl.trainers.agent import build_sac, sac_update
+    from whipple_rl.trainers.bench import random_batches
+    from whipple_rl.trainers.presets import PRESETS
 
     sac = build_sac(n_obs, PRESETS["fast"].with_(hidden=hidden, batch_size=batch))
-    g = torch.Generator().manual_seed(0)
-    td = TensorDict({
-        "observation": torch.randn(batch, n_obs, generator=g), "action": torch.rand(batch, 1, generator=g) - 0.5,
-        "next": {"observation": torch.randn(batch, n_obs, generator=g), "reward": torch.rand(batch, 1, generator=g),
-                 "done": torch.zeros(batch, 1, dtype=torch.bool), "terminated": torch.zeros(batch, 1, dtype=torch.bool)},
-    }, batch_size=[batch])
+    td = random_batches(1, batch, n_obs=n_obs)[0]
     times = []
     for i in range(reps + 10):
         t0 = time.perf_counter()

@@ -17,3 +17,11 @@ def test_bench_lists_the_learner_section():
     from whipple_rl.bench import SECTIONS
 
     assert "whipple_rl.trainers.bench" in SECTIONS
+
+
+def test_random_batches_are_reproducible_samples_of_the_given_size():
+    a, b = bench.random_batches(2, 8, n_obs=12, seed=3), bench.random_batches(2, 8, n_obs=12, seed=3)
+    assert len(a) == 2 and a[0]["observation"].shape == (8, 12) and a[0]["next", "reward"].shape == (8, 1)
+    assert (a[1]["observation"] == b[1]["observation"]).all()
+    assert not (a[0]["observation"] == a[1]["observation"]).all()
+    assert a[0]["action"].abs().max() <= 1.2

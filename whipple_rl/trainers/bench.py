@@ -32,14 +32,17 @@ from .presets import PRESETS
 N_OBS = 16
 
 
-def _batches(n: int, batch_size: int, seed: int = 0) -> list[TensorDict]:
+def random_batches(n: int, batch_size: int, n_obs: int = N_OBS, seed: int = 0) -> list[TensorDict]:
+    """``n`` replay-buffer-like samples for timing or checking SAC updates: standard-normal
+    observations, steering set angles uniform in [-1.2, 1.2] rad, rewards in [0, 1), about 1 % done
+    (terminated) transitions; reproducible for a ``seed``."""
     g = torch.Generator().manual_seed(seed)
     out = []
     for _ in range(n):
         done = torch.rand(batch_size, 1, generator=g) < 0.01
-        out.append(TensorDict({"observation": torch.randn(batch_size, N_OBS, generator=g),
+        out.append(TensorDict({"observation": torch.randn(batch_size, n_obs, generator=g),
                                "action": torch.rand(batch_size, 1, generator=g) * 2.4 - 1.2,
-                               "next": {"observation": torch.randn(batch_size, N_OBS, generator=g),
+                               "next": {"observation": torch.randn(batch_size, n_obs, generator=g),
                                         "reward": torch.rand(batch_size, 1, generator=g),
                                         "done": done, "terminated": done.clone()}}, [batch_size]))
     return out
@@ -60,7 +63,7 @@ def measure_sac_update(n_updates: int = 200, compile: bool = True, preset_name: 
     threads = torch.get_num_threads()
     torch.set_num_threads(preset.torch_threads)
     try:
-        batches = _batches(16, preset.batch_size)
+        batches = random_batches(16, preset.batch_size)
         torch.manual_seed(0)
         eager = build_sac(N_OBS, preset, obs_scale=[1.0] * N_OBS)
         torch.manual_seed(0)
