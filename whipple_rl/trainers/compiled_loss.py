@@ -9,7 +9,8 @@ update calls a few fused kernels instead.
 What it costs and buys (``whipple-rl bench --json``: ``sac_update_ms`` against ``sac_update_ms_eager``,
 ``sac_compile_s``): the first call compiles for tens of seconds to a few minutes on 2 cores (paid once
 per process; the run's ``profile_seconds["compile"]`` shows it); after that an update takes about
-0.6 x the eager time on this library's 2-core reference machine.
+two thirds of the eager time (11.2 against 16.6 ms in one bench run on a 2-core VM), and a whole
+``fast`` run of 106 400 steps took 486 instead of 586 s (docs/training.md).
 
 It draws the actor's reparameterised noise with PyTorch's own generator (``fallback_random``), so a
 compiled update computes the eager update's losses and parameter changes to float tolerance from the
