@@ -12,11 +12,14 @@ alt3     q'     v * 0.4 s    d(Q, P_Q0)   linear     1     SAC
 alt4     q'     v * 0.4 s    d(P, P_P0)   gaussian   1     SAC
 alt5     q'     v * 0.4 s    d(P, P_P0)   linear     0.5   SAC
 rel      (rel)  v * 0.4 s    d(P, P_P0)   linear     1     SAC
+relsharp (rel)  v * 0.4 s    d(P, P_P0)   sharp      1     SAC
 ======== ====== ============ ============ ========== ===== =========
 
 ``rel`` (not in the paper) observes only what the task depends on: roll, steer, their rates, the
 speed, the heading error and the signed lateral offset relative to the path at P_P0, and t_P
-(``REL_NAMES``); no position, global yaw or wheel angle. The six rows of the paper are unchanged.
+(``REL_NAMES``); no position, global yaw or wheel angle. ``relsharp`` is ``rel`` with the "sharp"
+reward (``whipple_rl.transforms.reward.rho_y``), which pays for centimetres near the path. The six
+rows of the paper are unchanged.
 """
 from __future__ import annotations
 
@@ -41,7 +44,8 @@ class Settings:
     yaw_unit_vector: True for q' (yaw as [cos, sin], eq. 2), False for q (yaw angle in rad).
     preview_spacing: "velocity" (ds = v * 0.4 s) or a constant preview distance in m.
     distance: "rear" (t0 = d(P, P_P0)) or "front" (t0 = d(Q, P_Q0)).
-    reward_shape: "linear" (eq. 5) or "gaussian" (eq. 6).
+    reward_shape: "linear" (eq. 5), "gaussian" (eq. 6) or "sharp" (not in the paper: the mean of
+        the linear shape and exp(-t0 / 0.2 m)).
     chi1: weight of the path part rho_y; chi2 = 1 - chi1 weights the roll part (eq. 4).
     algorithm: RL algorithm name.
     observation: "paper" (q or q', then t_P: eq. 3) or "relative" (``REL_NAMES``, then t_P: the
@@ -67,8 +71,8 @@ class Settings:
                              f"got {self.preview_spacing!r}")
         if self.distance not in ("rear", "front"):
             raise ValueError(f"distance must be 'rear' or 'front', got {self.distance!r}")
-        if self.reward_shape not in ("linear", "gaussian"):
-            raise ValueError(f"reward_shape must be 'linear' or 'gaussian', got {self.reward_shape!r}")
+        if self.reward_shape not in ("linear", "gaussian", "sharp"):
+            raise ValueError(f"reward_shape must be 'linear', 'gaussian' or 'sharp', got {self.reward_shape!r}")
         if not 0.0 <= float(self.chi1) <= 1.0:
             raise ValueError(f"chi1 must be in [0, 1], got {self.chi1!r}")
 
@@ -91,6 +95,7 @@ SETTINGS: dict[str, Settings] = {
     "alt4": Settings("alt4", reward_shape="gaussian"),
     "alt5": Settings("alt5", chi1=0.5),
     "rel": Settings("rel", observation="relative"),
+    "relsharp": Settings("relsharp", observation="relative", reward_shape="sharp"),
 }
 #: the six settings of the paper's Table 6 (kept exactly as published, for reproduction)
 PAPER_SETTINGS = ("prop", "alt1", "alt2", "alt3", "alt4", "alt5")

@@ -113,7 +113,9 @@ def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=
         td = torch.zeros(2, n_obs)
         net(td)
     loss = SACLoss(actor, qvalue, num_qvalue_nets=2, loss_function="l2", alpha_init=preset.alpha_init,
-                   action_spec=actor.spec, target_entropy="auto", delay_qvalue=True)
+                   action_spec=actor.spec,
+                   target_entropy="auto" if preset.target_entropy is None else float(preset.target_entropy),
+                   delay_qvalue=True)
     loss.make_value_estimator(gamma=preset.gamma)
     updater = SoftUpdate(loss, tau=preset.tau)
     adam = {"lr": preset.lr, "fused": True} if fused else {"lr": preset.lr}
@@ -147,6 +149,14 @@ def sac_update(sac: SACParts, sample, on_nonfinite=None, update_actor: bool = Tr
         o.step()
     sac.target_updater.step()
     return out
+
+
+def steer_std_at_entropy(entropy: float) -> float:
+    """Standard deviation (rad) of the steering set angle near zero steering for a TanhNormal policy
+    of differential entropy ``entropy`` (nats, over the angle in rad): the Gaussian's
+    exp(entropy) / sqrt(2 pi e), since limit * tanh(u) has slope ``limit`` at u = 0. Used to read a
+    target entropy as exploration noise: -1 -> 5.1 deg, -2 -> 1.9 deg, -3 -> 0.69 deg."""
+    return float(math.exp(entropy) / math.sqrt(2.0 * math.pi * math.e))
 
 
 class DeterministicActor(nn.Module):

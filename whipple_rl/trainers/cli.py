@@ -49,6 +49,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "validations, which then only pick the --keep-validated snapshots")
     parser.add_argument("--utd", type=float, default=None,
                         help="override the preset's updates per environment step (update-to-data ratio)")
+    parser.add_argument("--target-entropy", type=float, default=None, metavar="NATS",
+                        help="override the preset's target entropy of the policy (nats; SAC's usual -1 keeps "
+                             "about 5 deg of exploration noise on the steering set angle, -3 about 0.7 deg)")
     parser.add_argument("--compile", action="store_true",
                         help="run the SAC loss under torch.compile with fused Adam: the same updates, "
                              "faster once compiled (the first update compiles, about a minute on 2 cores)")
@@ -72,8 +75,8 @@ def config_from_args(args: argparse.Namespace):
     if args.workers is not None:
         preset = preset.with_(workers=args.workers,
                               frames_per_batch=max(args.workers, preset.frames_per_batch // args.workers * args.workers))
-    changes = {k: v for k, v in (("lr", args.lr), ("alpha_init", args.alpha_init), ("utd", args.utd))
-               if v is not None}
+    changes = {k: v for k, v in (("lr", args.lr), ("alpha_init", args.alpha_init), ("utd", args.utd),
+                                           ("target_entropy", args.target_entropy)) if v is not None}
     if changes:
         preset = preset.with_(**changes)  # ValueError for values <= 0
     if args.critic_warmup < 0:
@@ -128,6 +131,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--alpha-init", repr(args.alpha_init)]
     if args.utd is not None:
         parts += ["--utd", repr(args.utd)]
+    if args.target_entropy is not None:
+        parts += ["--target-entropy", repr(args.target_entropy)]
     if args.compile:
         parts.append("--compile")
     if args.validation_gap_after_curriculum is not None:

@@ -8,6 +8,7 @@ more than one environment step.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
@@ -39,6 +40,10 @@ class Preset:
     torch_threads: intra-op threads of the learner.
     scale_observations: actor and critics start with a fixed per-feature input scale
         (``agent.observation_scale``: positions / 100 m, wheel angles / pi, wheel rate / 10 rad/s).
+    target_entropy: the entropy (nats) the automatic entropy tuning holds the policy at; None is
+        SAC's default -dim(action) = -1. The policy's density is over the steering set angle in rad,
+        so near zero steering -1 means a standard deviation of about 5 deg, -3 about 0.7 deg
+        (``agent.steer_std_at_entropy``).
     """
 
     name: str
@@ -56,6 +61,7 @@ class Preset:
     collector: str = "parallel"
     torch_threads: int = 1
     scale_observations: bool = True
+    target_entropy: float | None = None
 
     def __post_init__(self) -> None:
         if not self.hidden or any(int(h) <= 0 for h in self.hidden):
@@ -73,6 +79,8 @@ class Preset:
                              f"workers ({self.workers})")
         if self.collector not in COLLECTORS:
             raise ValueError(f"collector must be one of {COLLECTORS}, got {self.collector!r}")
+        if self.target_entropy is not None and not math.isfinite(float(self.target_entropy)):
+            raise ValueError(f"target_entropy must be a finite number of nats or None, got {self.target_entropy!r}")
         if self.init_random_frames < 0:
             raise ValueError(f"init_random_frames must be >= 0, got {self.init_random_frames}")
 
@@ -86,6 +94,7 @@ class Preset:
     def from_dict(cls, d: dict[str, Any]) -> "Preset":
         d = dict(d)
         d["hidden"] = tuple(d["hidden"])
+        d.setdefault("target_entropy", None)  # runs saved before the field existed
         return cls(**d)
 
     def with_(self, **changes: Any) -> "Preset":

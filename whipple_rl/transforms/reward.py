@@ -11,17 +11,26 @@ from ._common import FLOAT, unbounded
 
 ETA_Y = 3.5                 # distance threshold eta_y, m
 ETA_ROLL = math.pi / 4.0    # roll threshold eta_roll (45 deg), rad
+SHARP_WIDTH = 0.2           # decay length of the "sharp" shape's exponential part, m (= the
+                            # validation's success threshold of 0.2 m mean distance)
+REWARD_SHAPES = ("linear", "gaussian", "sharp")
 
 
 def rho_y(t0, shape: str = "linear", eta_y: float = ETA_Y):
-    """Path part of the reward from the distance t0 (m): linear (eta_y - t0)/eta_y clipped to [0, 1]
-    (eq. 5) or Gaussian exp(-0.5 t0^2) (eq. 6). Works on floats and tensors."""
+    """Path part of the reward from the distance t0 (m), in [0, 1]: linear (eta_y - t0)/eta_y clipped
+    to [0, 1] (eq. 5), Gaussian exp(-0.5 t0^2) (eq. 6), or "sharp" (not in the paper): the mean of the
+    linear shape and exp(-t0 / SHARP_WIDTH). Near the path the sharp shape falls about 9 times as
+    steeply as the linear one (2.6 against 0.29 per m), so centimetres of precision are worth more
+    than exploration noise; far from it the linear half still leads back. Floats and tensors."""
     if shape == "linear":
         r = (eta_y - t0) / eta_y
         return r.clamp(0.0, 1.0) if torch.is_tensor(r) else min(1.0, max(0.0, r))
     if shape == "gaussian":
         return torch.exp(-0.5 * t0 * t0) if torch.is_tensor(t0) else math.exp(-0.5 * t0 * t0)
-    raise ValueError(f"shape must be 'linear' or 'gaussian', got {shape!r}")
+    if shape == "sharp":
+        near = torch.exp(-t0 / SHARP_WIDTH) if torch.is_tensor(t0) else math.exp(-t0 / SHARP_WIDTH)
+        return 0.5 * rho_y(t0, "linear", eta_y) + 0.5 * near
+    raise ValueError(f"shape must be one of {', '.join(REWARD_SHAPES)}, got {shape!r}")
 
 
 def rho_roll(roll, eta_roll: float = ETA_ROLL):
@@ -44,8 +53,8 @@ class PathFollowingReward(Transform):
                  eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL, roll_index: int = 3):
         if distance not in ("rear", "front"):
             raise ValueError(f"distance must be 'rear' or 'front', got {distance!r}")
-        if shape not in ("linear", "gaussian"):
-            raise ValueError(f"shape must be 'linear' or 'gaussian', got {shape!r}")
+        if shape not in REWARD_SHAPES:
+            raise ValueError(f"shape must be one of {', '.join(REWARD_SHAPES)}, got {shape!r}")
         if not 0.0 <= float(chi1) <= 1.0:
             raise ValueError(f"chi1 must be in [0, 1], got {chi1!r}")
         if not (eta_y > 0 and eta_roll > 0):
