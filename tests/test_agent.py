@@ -68,3 +68,29 @@ def test_fallback_agent_prefers_a_later_curriculum_part():
     assert _better_fallback(3, 0.50, best)         # harder ranges win
     assert _better_fallback(2, 0.09, best) and not _better_fallback(2, 0.11, best)
     assert _better_fallback(2, 0.2, {"validation_error": 0.1})   # records without a part count as part 1
+
+
+def test_target_entropy_reaches_the_loss_and_reads_as_steering_noise():
+    from torchrl.modules import TanhNormal
+
+    from whipple_rl.trainers.agent import STEER_LIMIT, steer_std_at_entropy
+    from whipple_rl.trainers.presets import Preset
+
+    assert float(build_sac(12, PRESETS["fast"]).loss.target_entropy) == pytest.approx(-1.0)  # SAC's -dim(action)
+    sac = build_sac(12, PRESETS["fast"].with_(target_entropy=-3.0))
+    assert float(sac.loss.target_entropy) == pytest.approx(-3.0)
+    assert math.degrees(steer_std_at_entropy(-1.0)) == pytest.approx(5.10, abs=0.01)
+    assert math.degrees(steer_std_at_entropy(-3.0)) == pytest.approx(0.690, abs=0.001)
+    torch.manual_seed(0)
+    for entropy in (-1.0, -3.0):  # a TanhNormal with that standard deviation has that entropy
+        std = steer_std_at_entropy(entropy)
+        dist = TanhNormal(torch.zeros(50_000, 1), torch.full((50_000, 1), std / STEER_LIMIT),
+                          low=-STEER_LIMIT, high=STEER_LIMIT)
+        x = dist.rsample()
+        assert float(-dist.log_prob(x).mean()) == pytest.approx(entropy, abs=0.03)
+        assert float(x.std()) == pytest.approx(std, rel=0.03)
+    with pytest.raises(ValueError, match="target_entropy"):
+        Preset("x", target_entropy=float("nan"))
+    d = PRESETS["fast"].to_dict()
+    del d["target_entropy"]  # a run saved before the field existed
+    assert Preset.from_dict(d).target_entropy is None

@@ -121,6 +121,18 @@ def test_cli_validation_gap_after_curriculum(tmp_path):
                  "--validation-gap-after-curriculum", "-5"]) == 2
 
 
+def test_cli_target_entropy(tmp_path):
+    from whipple_rl.cli import main
+
+    out = tmp_path / "cli"
+    assert main(["train", "--standin-env", "--total-steps", "300", "--out", str(out), "--workers", "1",
+                 "--no-progress", "--target-entropy", "-3"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert "--target-entropy -3.0" in s["command"]
+    ckpt = load_checkpoint(out / CHECKPOINT_NAME)
+    assert ckpt["preset"]["target_entropy"] == -3.0
+
+
 def test_real_validation_rides(tmp_path):
     """validate() rides val_rides fresh resets and scores them with ride_error."""
     cfg = standin_config(tmp_path, total_steps=0, val_rides=4, val_ride_steps=40, val_early_stop=False,

@@ -136,3 +136,33 @@ def test_tensor_only_transforms_on_a_batched_parent():
     td = env.rollout(3)
     assert td["next", "obs"].shape == (2, 3, 12) and td["next", "reward"].shape == (2, 3, 1)
     env.close()
+
+
+def test_sharp_reward_is_the_mean_of_linear_and_exponential_and_steeper_near_the_path():
+    sharp = PathFollowingReward(shape="sharp")
+    assert sharp.compute(0.0, 0.0) == pytest.approx(1.0)
+    assert sharp.compute(3.5, 0.0) == pytest.approx(0.5 * math.exp(-3.5 / 0.2))
+    for t0 in (0.05, 0.2, 1.0):
+        assert sharp.compute(t0, 0.0) == pytest.approx(0.5 * (3.5 - t0) / 3.5 + 0.5 * math.exp(-t0 / 0.2))
+    # a 5 cm step near the path costs about 9 times as much as with the linear shape
+    lin = PathFollowingReward()
+    drop_sharp = sharp.compute(0.0, 0.0) - sharp.compute(0.05, 0.0)
+    drop_lin = lin.compute(0.0, 0.0) - lin.compute(0.05, 0.0)
+    assert 7.0 < drop_sharp / drop_lin < 10.0
+    t0 = torch.tensor([[0.0], [0.1], [0.7], [3.5]])
+    td = TensorDict({"t0_rear": t0, "q": torch.zeros(4, 10)}, batch_size=[4])
+    expected = [sharp.compute(float(a), 0.0) for a in t0[:, 0]]
+    torch.testing.assert_close(sharp(td)["reward"][:, 0], torch.tensor(expected, dtype=torch.float32))
+    assert np.all(np.diff(expected) < 0)
+    with pytest.raises(ValueError, match="sharp"):
+        PathFollowingReward(shape="steep")
+
+
+def test_relsharp_env_pays_the_sharp_reward():
+    env = make_env("relsharp", seed=0)
+    td = env.rollout(5)
+    t0 = td["next", "t0"][:, 0]
+    expected = torch.tensor([rho_y(float(a), "sharp") for a in t0], dtype=torch.float32)
+    torch.testing.assert_close(td["next", "reward"][:, 0], expected)
+    assert td["observation"].shape[-1] == 12
+    env.close()
