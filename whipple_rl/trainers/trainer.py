@@ -316,7 +316,8 @@ class Trainer:
 
     def status_line(self, vals: dict | None = None) -> str:
         """One line on the run's state (what ``--no-progress`` prints instead of the bar): steps of the
-        total, curriculum part, rates since the last log (``vals``), last validation error (m), entropy
+        total, curriculum part, rates since the last log (``vals``), last validation's mean error (e_i, a fraction
+        of eta_y, and in m), entropy
         coefficient, elapsed run time and the time left at this session's mean rate."""
         cfg, vals = self.cfg, vals or {}
         part = f"part {self.curriculum.part}"
@@ -325,7 +326,8 @@ class Trainer:
         items = [f"step {self.steps:,}/{cfg.total_steps:,} ({100.0 * self.steps / max(1, cfg.total_steps):.0f} %)", part]
         if "env_steps_per_s" in vals:
             items.append(f"{vals['env_steps_per_s']:.0f} steps/s, {vals['updates_per_s']:.0f} updates/s")
-        items.append("last validation " + ("-" if self._last_val is None else f"{self._last_val:.4f} m"))
+        items.append("last validation " + ("-" if self._last_val is None else
+                                           f"{self._last_val:.4f} ({self._last_val * cfg.eta_y:.3f} m)"))
         if "alpha" in vals:
             items.append(f"alpha {vals['alpha']:.3g}")
         elapsed = self.wall_seconds()
