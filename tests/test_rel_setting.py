@@ -201,3 +201,16 @@ def test_cli_train_rel_real_env(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["settings"] == "rel" and summary["steps"] >= 200
     assert list(load_policy(out).feature_names) == feature_names("rel")
+
+
+def test_relsharp_observes_and_rides_as_rel():
+    """relsharp differs from rel in its reward only: same features, mirror signs, LQR and ride."""
+    from whipple_rl.evaluation.rides import ride
+
+    assert feature_names("relsharp") == feature_names("rel")
+    assert mirror_signs("relsharp") == mirror_signs("rel")
+    a = ride(load_lqr("rel"), "benchmark", 4.0, duration=2.0)
+    b = ride(load_lqr("relsharp"), "benchmark", 4.0, duration=2.0)
+    assert b.settings == "relsharp"
+    np.testing.assert_allclose(b.observation, a.observation, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(b.t0, a.t0, rtol=0, atol=1e-9)
