@@ -34,6 +34,8 @@ N_PREVIEW = 4
 Spacing = Union[str, float]
 #: observation layouts: the paper's state vector (eq. 3) or the path-relative one of ``rel``
 OBSERVATIONS = ("paper", "relative")
+#: shapes of the path part of the reward (``whipple_rl.transforms.reward.rho_y``)
+REWARD_SHAPES = ("linear", "gaussian", "sharp")
 
 
 @dataclass(frozen=True)
@@ -71,8 +73,8 @@ class Settings:
                              f"got {self.preview_spacing!r}")
         if self.distance not in ("rear", "front"):
             raise ValueError(f"distance must be 'rear' or 'front', got {self.distance!r}")
-        if self.reward_shape not in ("linear", "gaussian", "sharp"):
-            raise ValueError(f"reward_shape must be 'linear', 'gaussian' or 'sharp', got {self.reward_shape!r}")
+        if self.reward_shape not in REWARD_SHAPES:
+            raise ValueError(f"reward_shape must be one of {', '.join(REWARD_SHAPES)}, got {self.reward_shape!r}")
         if not 0.0 <= float(self.chi1) <= 1.0:
             raise ValueError(f"chi1 must be in [0, 1], got {self.chi1!r}")
 

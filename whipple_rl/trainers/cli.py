@@ -75,8 +75,9 @@ def config_from_args(args: argparse.Namespace):
     if args.workers is not None:
         preset = preset.with_(workers=args.workers,
                               frames_per_batch=max(args.workers, preset.frames_per_batch // args.workers * args.workers))
-    changes = {k: v for k, v in (("lr", args.lr), ("alpha_init", args.alpha_init), ("utd", args.utd),
-                                           ("target_entropy", args.target_entropy)) if v is not None}
+    overrides = (("lr", args.lr), ("alpha_init", args.alpha_init), ("utd", args.utd),
+                 ("target_entropy", args.target_entropy))
+    changes = {k: v for k, v in overrides if v is not None}
     if changes:
         preset = preset.with_(**changes)  # ValueError for values <= 0
     if args.critic_warmup < 0:

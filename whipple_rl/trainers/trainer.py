@@ -316,9 +316,9 @@ class Trainer:
 
     def status_line(self, vals: dict | None = None) -> str:
         """One line on the run's state (what ``--no-progress`` prints instead of the bar): steps of the
-        total, curriculum part, rates since the last log (``vals``), last validation's mean error (e_i, a fraction
-        of eta_y, and in m), entropy
-        coefficient, elapsed run time and the time left at this session's mean rate."""
+        total, curriculum part, rates since the last log (``vals``), the last validation's mean error (e_i,
+        a fraction of eta_y, and in m), entropy coefficient, elapsed run time and the time left at this
+        session's mean rate."""
         cfg, vals = self.cfg, vals or {}
         part = f"part {self.curriculum.part}"
         if self.curriculum.complete:

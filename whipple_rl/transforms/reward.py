@@ -7,13 +7,13 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
+from ..settings import REWARD_SHAPES
 from ._common import FLOAT, unbounded
 
 ETA_Y = 3.5                 # distance threshold eta_y, m
 ETA_ROLL = math.pi / 4.0    # roll threshold eta_roll (45 deg), rad
 SHARP_WIDTH = 0.2           # decay length of the "sharp" shape's exponential part, m (= the
                             # validation's success threshold of 0.2 m mean distance)
-REWARD_SHAPES = ("linear", "gaussian", "sharp")
 
 
 def rho_y(t0, shape: str = "linear", eta_y: float = ETA_Y):
