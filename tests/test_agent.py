@@ -6,7 +6,7 @@ import torch
 
 from whipple_rl.settings import feature_names
 from whipple_rl.trainers.agent import (FEATURE_DIVISORS, ObservationScale, build_sac, deterministic_actor,
-                                       observation_scale)
+                                       observation_scale, sac_update)
 from whipple_rl.trainers.presets import PRESETS
 
 
@@ -94,3 +94,30 @@ def test_target_entropy_reaches_the_loss_and_reads_as_steering_noise():
     d = PRESETS["fast"].to_dict()
     del d["target_entropy"]  # a run saved before the field existed
     assert Preset.from_dict(d).target_entropy is None
+
+
+def test_critic_layer_norm_normalises_the_critics_hidden_layers_only():
+    from whipple_rl.trainers.bench import random_batches
+    from whipple_rl.trainers.presets import Preset
+
+    torch.manual_seed(0)
+    sac = build_sac(16, PRESETS["fast"].with_(hidden=(32, 24), critic_layer_norm=True), obs_scale=[1.0] * 16)
+    q_norms = [m for m in sac.loss.qvalue_network.modules() if isinstance(m, torch.nn.LayerNorm)]
+    assert [m.normalized_shape for m in q_norms] == [(32,), (24,)]
+    assert not any(isinstance(m, torch.nn.LayerNorm) for m in sac.actor_net.modules())
+    plain = build_sac(16, PRESETS["fast"].with_(hidden=(32, 24)), obs_scale=[1.0] * 16)
+    assert not any(isinstance(m, torch.nn.LayerNorm) for m in plain.loss.qvalue_network.modules())
+    # the critics' LayerNorm weights are learned (they are among the critic optimiser's parameters)
+    before = sac.loss.qvalue_network_params.clone()
+    sac_update(sac, random_batches(1, 64, n_obs=16)[0])
+    after = sac.loss.qvalue_network_params
+    for layer in ("1", "4"):   # Linear, LayerNorm, ReLU, Linear, LayerNorm, ReLU, Linear
+        key = ("module", "mlp", layer, "weight")
+        assert not torch.equal(before.get(key), after.get(key))
+    n_norm_params = sum(2 * m.normalized_shape[0] for m in q_norms)
+    n_q = sum(v[0].numel() for v in after.values(True, True))   # one of the two stacked critics
+    n_plain = sum(v[0].numel() for v in plain.loss.qvalue_network_params.values(True, True))
+    assert n_q - n_plain == n_norm_params
+    d = PRESETS["fast"].to_dict()
+    del d["critic_layer_norm"]  # a run saved before the field existed
+    assert Preset.from_dict(d).critic_layer_norm is False

@@ -182,3 +182,20 @@ def test_cli_train_records_the_randomization(tmp_path, capsys):
     assert main(["train", "--standin-env", "--total-steps", "10", "--out", str(tmp_path / "y"),
                  "--randomize", "default"]) == 2              # the stand-in has no bicycle to change
     assert "has no set_bicycle" in capsys.readouterr().err
+
+
+def test_training_envs_emit_only_the_training_keys():
+    """The trainer's default env factory (workers and validation) asks make_env for TRAINING_KEYS:
+    no front-contact search, and only those keys (plus reward and the done flags) in a step."""
+    from whipple_rl.envs import TRAINING_KEYS
+
+    env = default_env_factory("prop", seed=0)
+    try:
+        assert env.base_env._front is False
+        td = env.rand_step(env.reset())
+        assert set(td["next"].keys()) == set(TRAINING_KEYS) | {"reward", "done", "terminated", "truncated"}
+        full = default_env_factory("prop", seed=0, keys=None)   # an explicit choice wins
+        assert "t0_front" in full.reset().keys()
+        full.close()
+    finally:
+        env.close()

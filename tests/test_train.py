@@ -121,16 +121,19 @@ def test_cli_validation_gap_after_curriculum(tmp_path):
                  "--validation-gap-after-curriculum", "-5"]) == 2
 
 
-def test_cli_target_entropy(tmp_path):
+def test_cli_target_entropy_and_critic_layer_norm(tmp_path):
     from whipple_rl.cli import main
 
     out = tmp_path / "cli"
     assert main(["train", "--standin-env", "--total-steps", "300", "--out", str(out), "--workers", "1",
-                 "--no-progress", "--target-entropy", "-3"]) == 0
+                 "--no-progress", "--target-entropy", "-3", "--critic-layer-norm"]) == 0
     s = json.loads((out / "summary.json").read_text())
-    assert "--target-entropy -3.0" in s["command"]
+    assert "--target-entropy -3.0" in s["command"] and "--critic-layer-norm" in s["command"]
     ckpt = load_checkpoint(out / CHECKPOINT_NAME)
-    assert ckpt["preset"]["target_entropy"] == -3.0
+    assert ckpt["preset"]["target_entropy"] == -3.0 and ckpt["preset"]["critic_layer_norm"] is True
+    # the run resumes with its preset (the LayerNorm critics' parameters load back)
+    assert main(["train", "--standin-env", "--total-steps", "400", "--out", str(out), "--workers", "1",
+                 "--no-progress", "--target-entropy", "-3", "--critic-layer-norm", "--resume"]) == 0
 
 
 def test_real_validation_rides(tmp_path):

@@ -7,7 +7,8 @@ resets are). ``env_sim_share``: the part of that time spent in ``BicycleSimulati
 ``env_sim_steps_per_s``: the bare simulation, balanced by the same controller, measured in chunks
 alternating with the env's; ``env_vs_sim_ratio`` = env / bare simulation of the same run.
 ``env_overhead_ratio`` = env_steps_per_s / ``control_steps_per_s`` of the bicycle section (when that
-section ran before this one; target >= 0.7). Every rate is its fastest chunk's (the machine may be
+section ran before this one; target >= 0.7). ``env_training_keys_steps_per_s``: the same with
+``keys=TRAINING_KEYS``, the env the trainer's workers and validation step. Every rate is its fastest chunk's (the machine may be
 shared; the bicycle section does the same).
 """
 from __future__ import annotations
@@ -123,8 +124,11 @@ def run(quick: bool = False, context: Optional[dict] = None) -> dict:
     torch.set_num_threads(1)
     n = 150 if quick else 1500
     single, share, sim = measure_env_and_sim(n, chunks=3 if quick else 15)
+    from .factory import TRAINING_KEYS
+
+    training, _, _ = measure_env_and_sim(n, chunks=3 if quick else 15, keys=TRAINING_KEYS)
     out = {"env_steps_per_s": single, "env_sim_share": share, "env_sim_steps_per_s": sim,
-           "env_vs_sim_ratio": single / sim}
+           "env_vs_sim_ratio": single / sim, "env_training_keys_steps_per_s": training}
     control = (context or {}).get("control_steps_per_s")
     if control:
         out["env_overhead_ratio"] = single / float(control)

@@ -18,8 +18,10 @@ from .presets import Preset
 STEER_LIMIT = math.radians(70.0)
 
 
-def _mlp(n_in: int, n_out: int, hidden: tuple[int, ...]) -> MLP:
-    return MLP(in_features=n_in, out_features=n_out, num_cells=list(hidden), activation_class=nn.ReLU)
+def _mlp(n_in: int, n_out: int, hidden: tuple[int, ...], layer_norm: bool = False) -> MLP:
+    """ReLU MLP; with ``layer_norm`` each hidden layer is Linear -> LayerNorm -> ReLU."""
+    norm = dict(norm_class=nn.LayerNorm, norm_kwargs=[{"normalized_shape": int(h)} for h in hidden]) if layer_norm else {}
+    return MLP(in_features=n_in, out_features=n_out, num_cells=list(hidden), activation_class=nn.ReLU, **norm)
 
 
 #: fixed input divisors per observation feature (all others 1): positions in units of 100 m, angles
@@ -64,10 +66,10 @@ def _actor_net(n_obs: int, hidden: tuple[int, ...], obs_scale=None) -> nn.Module
 class ScaledQ(nn.Module):
     """Q(obs, action) = mlp([obs * scale, action])."""
 
-    def __init__(self, n_obs: int, hidden: tuple[int, ...], obs_scale) -> None:
+    def __init__(self, n_obs: int, hidden: tuple[int, ...], obs_scale, layer_norm: bool = False) -> None:
         super().__init__()
         self.scale = ObservationScale(obs_scale)
-        self.mlp = _mlp(n_obs + 1, 1, hidden)
+        self.mlp = _mlp(n_obs + 1, 1, hidden, layer_norm)
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         return self.mlp(torch.cat([self.scale(obs), action], dim=-1))
@@ -107,7 +109,9 @@ def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=
     ``fused=True`` makes the three Adam optimisers PyTorch's fused implementation (one kernel per
     step instead of a loop over the parameters; the same Adam to float tolerance)."""
     actor, net = build_actor(n_obs, preset.hidden, limit, obs_scale)
-    q_net = _mlp(n_obs + 1, 1, preset.hidden) if obs_scale is None else ScaledQ(n_obs, preset.hidden, obs_scale)
+    norm = preset.critic_layer_norm
+    q_net = (_mlp(n_obs + 1, 1, preset.hidden, norm) if obs_scale is None
+             else ScaledQ(n_obs, preset.hidden, obs_scale, norm))
     qvalue = ValueOperator(q_net, in_keys=["observation", "action"], out_keys=["state_action_value"])
     with torch.no_grad():  # materialise lazy shapes
         td = torch.zeros(2, n_obs)

@@ -52,6 +52,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--target-entropy", type=float, default=None, metavar="NATS",
                         help="override the preset's target entropy of the policy (nats; SAC's usual -1 keeps "
                              "about 5 deg of exploration noise on the steering set angle, -3 about 0.7 deg)")
+    parser.add_argument("--critic-layer-norm", action="store_true",
+                        help="LayerNorm after each hidden layer of the two Q networks (Preset.critic_layer_norm)")
     parser.add_argument("--compile", action="store_true",
                         help="run the SAC loss under torch.compile with fused Adam: the same updates, "
                              "faster once compiled (the first update compiles, about a minute on 2 cores)")
@@ -78,6 +80,8 @@ def config_from_args(args: argparse.Namespace):
     overrides = (("lr", args.lr), ("alpha_init", args.alpha_init), ("utd", args.utd),
                  ("target_entropy", args.target_entropy))
     changes = {k: v for k, v in overrides if v is not None}
+    if args.critic_layer_norm:
+        changes["critic_layer_norm"] = True
     if changes:
         preset = preset.with_(**changes)  # ValueError for values <= 0
     if args.critic_warmup < 0:
@@ -134,6 +138,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--utd", repr(args.utd)]
     if args.target_entropy is not None:
         parts += ["--target-entropy", repr(args.target_entropy)]
+    if args.critic_layer_norm:
+        parts.append("--critic-layer-norm")
     if args.compile:
         parts.append("--compile")
     if args.validation_gap_after_curriculum is not None:

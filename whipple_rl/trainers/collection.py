@@ -32,9 +32,12 @@ REPLAY_KEYS = KEEP_KEYS[:-1]
 
 
 def default_env_factory(settings: str, seed: int | None = None, **kwargs):
-    """``whipple_rl.envs.make_env`` (imported late)."""
-    from whipple_rl.envs import make_env
+    """``whipple_rl.envs.make_env`` with ``keys=TRAINING_KEYS`` unless ``kwargs`` give keys (imported
+    late): the workers' and the validation's envs emit only what training reads, so the base env
+    skips the front contact's path search and each step builds and copies fewer entries."""
+    from whipple_rl.envs import TRAINING_KEYS, make_env
 
+    kwargs.setdefault("keys", TRAINING_KEYS)
     return make_env(settings, seed=seed, **kwargs)
 
 

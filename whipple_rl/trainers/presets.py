@@ -44,6 +44,8 @@ class Preset:
         SAC's default -dim(action) = -1. The policy's density is over the steering set angle in rad,
         so near zero steering -1 means a standard deviation of about 5 deg, -3 about 0.7 deg
         (``agent.steer_std_at_entropy``).
+    critic_layer_norm: each hidden layer of the two Q networks is Linear -> LayerNorm -> ReLU instead of
+        Linear -> ReLU (as in DroQ and CrossQ-style critics); the actor is unchanged. False: the paper's.
     """
 
     name: str
@@ -62,6 +64,7 @@ class Preset:
     torch_threads: int = 1
     scale_observations: bool = True
     target_entropy: float | None = None
+    critic_layer_norm: bool = False
 
     def __post_init__(self) -> None:
         if not self.hidden or any(int(h) <= 0 for h in self.hidden):
@@ -94,7 +97,8 @@ class Preset:
     def from_dict(cls, d: dict[str, Any]) -> "Preset":
         d = dict(d)
         d["hidden"] = tuple(d["hidden"])
-        d.setdefault("target_entropy", None)  # runs saved before the field existed
+        d.setdefault("target_entropy", None)  # runs saved before these fields existed
+        d.setdefault("critic_layer_norm", False)
         return cls(**d)
 
     def with_(self, **changes: Any) -> "Preset":
