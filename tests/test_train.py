@@ -129,6 +129,7 @@ def test_cli_target_entropy_and_critic_layer_norm(tmp_path):
                  "--no-progress", "--target-entropy", "-3", "--critic-layer-norm"]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert "--target-entropy -3.0" in s["command"] and "--critic-layer-norm" in s["command"]
+    assert s["preset_fields"]["target_entropy"] == -3.0 and s["preset_fields"]["critic_layer_norm"] is True
     ckpt = load_checkpoint(out / CHECKPOINT_NAME)
     assert ckpt["preset"]["target_entropy"] == -3.0 and ckpt["preset"]["critic_layer_norm"] is True
     # the run resumes with its preset (the LayerNorm critics' parameters load back)

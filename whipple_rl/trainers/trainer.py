@@ -394,8 +394,8 @@ class Trainer:
         session_wall = max(1e-9, time.perf_counter() - self._t_start)
         dep = self._deployed_for_export() if hasattr(self, "sac") else None
         return {
-            "status": status, "settings": self.cfg.settings, "preset": self.preset.name, "seed": self.cfg.seed,
-            "command": self.cfg.command, "mirror_augment": bool(self.cfg.mirror_augment),
+            "status": status, "settings": self.cfg.settings, "preset": self.preset.name,
+            "preset_fields": self.preset.to_dict(), "seed": self.cfg.seed, "command": self.cfg.command, "mirror_augment": bool(self.cfg.mirror_augment),
             "randomization": None if self.cfg.randomization is None else self.cfg.randomization.to_dict(),
             "start": getattr(self, "start_info", None), "critic_warmup": int(self.cfg.critic_warmup),
             "actor_lr": self.cfg.actor_lr,
