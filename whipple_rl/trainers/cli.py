@@ -52,6 +52,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--target-entropy", type=float, default=None, metavar="NATS",
                         help="override the preset's target entropy of the policy (nats; SAC's usual -1 keeps "
                              "about 5 deg of exploration noise on the steering set angle, -3 about 0.7 deg)")
+    parser.add_argument("--n-step", type=int, default=None, metavar="N",
+                        help="override the preset's n-step transitions: the critics bootstrap N control steps "
+                             "ahead (Preset.n_step; 1 is SAC's one-step target)")
     parser.add_argument("--critic-layer-norm", action="store_true",
                         help="LayerNorm after each hidden layer of the two Q networks (Preset.critic_layer_norm)")
     parser.add_argument("--compile", action="store_true",
@@ -78,7 +81,7 @@ def config_from_args(args: argparse.Namespace):
         preset = preset.with_(workers=args.workers,
                               frames_per_batch=max(args.workers, preset.frames_per_batch // args.workers * args.workers))
     overrides = (("lr", args.lr), ("alpha_init", args.alpha_init), ("utd", args.utd),
-                 ("target_entropy", args.target_entropy))
+                 ("target_entropy", args.target_entropy), ("n_step", args.n_step))
     changes = {k: v for k, v in overrides if v is not None}
     if args.critic_layer_norm:
         changes["critic_layer_norm"] = True
@@ -138,6 +141,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--utd", repr(args.utd)]
     if args.target_entropy is not None:
         parts += ["--target-entropy", repr(args.target_entropy)]
+    if args.n_step is not None:
+        parts += ["--n-step", str(args.n_step)]
     if args.critic_layer_norm:
         parts.append("--critic-layer-norm")
     if args.compile:

@@ -22,6 +22,8 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.objectives import SACLoss
 
+from .nstep import STEPS_KEY
+
 #: the entries of a replay-buffer sample that ``SACLoss`` reads (observation, action and the next step)
 SAMPLE_KEYS = ("observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
                ("next", "terminated"))
@@ -36,7 +38,7 @@ class CompiledSACLoss:
         optimisers and the soft update keep working on ``loss`` as before; only the forward is compiled).
     compile: False runs the eager ``loss`` (same interface; for machines where compiling fails).
 
-    Only the entries ``SAMPLE_KEYS`` of a sample are read. The batch size must stay the same between
+    Only the entries ``SAMPLE_KEYS`` of a sample are read, and ``"steps_to_next_obs"`` when it has one. The batch size must stay the same between
     calls (a new batch size compiles again). The first call and the first backward pass through its
     result compile (the trainer reports the first update's time as ``profile_seconds["compile"]``).
     """
@@ -47,14 +49,16 @@ class CompiledSACLoss:
         self._forward = (torch.compile(self._losses, dynamic=False, options={"fallback_random": True})
                          if self.compiled else self._losses)
 
-    def _losses(self, observation, action, next_observation, reward, done, terminated):
+    def _losses(self, observation, action, next_observation, reward, done, terminated, steps=None):
         sample = TensorDict({"observation": observation, "action": action,
                              "next": {"observation": next_observation, "reward": reward, "done": done,
                                       "terminated": terminated}},
                             batch_size=observation.shape[:1])
+        if steps is not None:   # n-step transitions (trainers.nstep): the target's discount is gamma^steps
+            sample.set(STEPS_KEY, steps)
         out = self.loss(sample)
         return tuple(out[k] for k in LOSS_KEYS)
 
     def __call__(self, sample: TensorDictBase) -> TensorDict:
-        values = self._forward(*(sample.get(k) for k in SAMPLE_KEYS))
+        values = self._forward(*(sample.get(k) for k in SAMPLE_KEYS), sample.get(STEPS_KEY, None))
         return TensorDict(dict(zip(LOSS_KEYS, values)), batch_size=[])

@@ -46,6 +46,8 @@ class Preset:
         (``agent.steer_std_at_entropy``).
     critic_layer_norm: each hidden layer of the two Q networks is Linear -> LayerNorm -> ReLU instead of
         Linear -> ReLU (as in DroQ and CrossQ-style critics); the actor is unchanged. False: the paper's.
+    n_step: transitions span up to this many control steps (``trainers.nstep``): the critics' target is
+        the discounted reward of n steps plus gamma^n times the value n steps on; 1 is SAC's (the paper's).
     """
 
     name: str
@@ -65,6 +67,7 @@ class Preset:
     scale_observations: bool = True
     target_entropy: float | None = None
     critic_layer_norm: bool = False
+    n_step: int = 1
 
     def __post_init__(self) -> None:
         if not self.hidden or any(int(h) <= 0 for h in self.hidden):
@@ -74,9 +77,11 @@ class Preset:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
             raise ValueError(f"gamma must be in (0, 1) and tau in (0, 1], got {self.gamma}, {self.tau}")
-        for name in ("batch_size", "buffer_size", "frames_per_batch", "workers", "torch_threads"):
+        for name in ("batch_size", "buffer_size", "frames_per_batch", "workers", "torch_threads", "n_step"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        if isinstance(self.n_step, bool) or int(self.n_step) != self.n_step:
+            raise ValueError(f"n_step must be an int >= 1, got {self.n_step!r}")
         if self.frames_per_batch % self.workers:
             raise ValueError(f"frames_per_batch ({self.frames_per_batch}) must be a multiple of "
                              f"workers ({self.workers})")
@@ -99,6 +104,7 @@ class Preset:
         d["hidden"] = tuple(d["hidden"])
         d.setdefault("target_entropy", None)  # runs saved before these fields existed
         d.setdefault("critic_layer_norm", False)
+        d.setdefault("n_step", 1)
         return cls(**d)
 
     def with_(self, **changes: Any) -> "Preset":

@@ -32,6 +32,7 @@ from . import checkpoint as ckpt
 from .augment import mirror_transitions
 from .agent import STEER_LIMIT, build_sac, deterministic_actor, observation_scale, sac_update
 from .compiled_loss import CompiledSACLoss
+from .nstep import STEPS_KEY, n_step_transitions
 from .collection import REPLAY_KEYS, Collection, default_env_factory, sigint, workers_ignore_ctrl_c
 from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, validation_success
 from .presets import PRESETS, Preset
@@ -227,7 +228,9 @@ class Trainer:
 
     def _store(self, batch: TensorDict) -> None:
         """Add the batch's transitions (and their mirror images with mirror_augment) to the buffer."""
-        data = batch.select(*REPLAY_KEYS)
+        n = self.preset.n_step
+        data = batch.select(*REPLAY_KEYS) if n == 1 else \
+            n_step_transitions(batch, n, self.preset.gamma).select(*REPLAY_KEYS, STEPS_KEY)
         if self._mirror_signs is not None:
             data = torch.cat([data.reshape(-1), mirror_transitions(data, self._mirror_signs).reshape(-1)])
         self.rb.extend(data)
