@@ -25,3 +25,33 @@ def test_random_batches_are_reproducible_samples_of_the_given_size():
     assert (a[1]["observation"] == b[1]["observation"]).all()
     assert not (a[0]["observation"] == a[1]["observation"]).all()
     assert a[0]["action"].abs().max() <= 1.2
+
+
+def test_bench_json_keeps_stdout_one_json_object(monkeypatch, capsys):
+    """TorchRL logs INFO lines to stdout (e.g. when a replay buffer's storage is made); with --json
+    they must not end up between the numbers."""
+    import argparse
+    import io
+    import json
+    import logging
+
+    from whipple_rl import bench as cli_bench
+
+    torchrl_logger = logging.getLogger("torchrl")
+    level = torchrl_logger.level
+    seen = io.StringIO()
+    handler = logging.StreamHandler(seen)   # stands for TorchRL's own handler on stdout
+
+    def collect(quick=False):
+        torchrl_logger.info("Initialized LazyTensorStorage")
+        return {"control_steps_per_s": 1.0}
+
+    monkeypatch.setattr(cli_bench, "collect", collect)
+    torchrl_logger.addHandler(handler)
+    try:
+        assert cli_bench.run(argparse.Namespace(json=True, quick=True)) == 0
+        assert json.loads(capsys.readouterr().out) == {"control_steps_per_s": 1.0}
+        assert seen.getvalue() == ""
+    finally:
+        torchrl_logger.removeHandler(handler)
+        torchrl_logger.setLevel(level)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import logging
 import sys
 
 SECTIONS = ("whipple_rl.bicycle.bench", "whipple_rl.paths.bench", "whipple_rl.envs.bench",
@@ -34,6 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.json:  # TorchRL logs INFO lines (e.g. a replay buffer's storage) to stdout: keep it one JSON object
+        logging.getLogger("torchrl").setLevel(logging.WARNING)
     result = collect(quick=args.quick)
     if args.json:
         json.dump(result, sys.stdout)
