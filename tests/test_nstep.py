@@ -1,6 +1,4 @@
 """n-step transitions (trainers.nstep): returns, bootstrap observation and discount, and the trainer."""
-import json
-
 import pytest
 import torch
 from tensordict import TensorDict
@@ -88,16 +86,12 @@ def test_losses_use_the_steps_eager_and_through_the_wrapper():
     assert torch.allclose(three, three_wrapped)
 
 
-def test_cli_train_with_n_step_stores_n_step_transitions(tmp_path):
+def test_trainer_with_n_step_stores_n_step_transitions(tmp_path):
     from whipple_rl.cli import main
     from whipple_rl.trainers.standin import standin_config
     from whipple_rl.trainers.trainer import Trainer
 
-    out = tmp_path / "cli"
-    assert main(["train", "--standin-env", "--total-steps", "300", "--out", str(out), "--workers", "1",
-                 "--no-progress", "--n-step", "3"]) == 0
-    s = json.loads((out / "summary.json").read_text())
-    assert "--n-step 3" in s["command"] and s["preset_fields"]["n_step"] == 3
+    # (a run with --n-step: tests/test_train.py::test_cli_preset_overrides)
     assert main(["train", "--standin-env", "--total-steps", "10", "--out", str(tmp_path / "bad"),
                  "--n-step", "0"]) == 2
     cfg = standin_config(tmp_path / "tr", total_steps=0, preset=PRESETS["fast"].with_(

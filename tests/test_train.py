@@ -121,20 +121,25 @@ def test_cli_validation_gap_after_curriculum(tmp_path):
                  "--validation-gap-after-curriculum", "-5"]) == 2
 
 
-def test_cli_target_entropy_and_critic_layer_norm(tmp_path):
+def test_cli_preset_overrides(tmp_path):
+    """--target-entropy, --critic-layer-norm and --n-step reach the preset, the command line, the
+    summary's preset_fields and the checkpoint, and such a run resumes (its critics load back)."""
     from whipple_rl.cli import main
 
     out = tmp_path / "cli"
+    flags = ["--target-entropy", "-3", "--critic-layer-norm", "--n-step", "3"]
     assert main(["train", "--standin-env", "--total-steps", "300", "--out", str(out), "--workers", "1",
-                 "--no-progress", "--target-entropy", "-3", "--critic-layer-norm"]) == 0
+                 "--no-progress", *flags]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert "--target-entropy -3.0" in s["command"] and "--critic-layer-norm" in s["command"]
-    assert s["preset_fields"]["target_entropy"] == -3.0 and s["preset_fields"]["critic_layer_norm"] is True
+    assert "--n-step 3" in s["command"]
+    fields = s["preset_fields"]
+    assert fields["target_entropy"] == -3.0 and fields["critic_layer_norm"] is True and fields["n_step"] == 3
     ckpt = load_checkpoint(out / CHECKPOINT_NAME)
     assert ckpt["preset"]["target_entropy"] == -3.0 and ckpt["preset"]["critic_layer_norm"] is True
-    # the run resumes with its preset (the LayerNorm critics' parameters load back)
     assert main(["train", "--standin-env", "--total-steps", "400", "--out", str(out), "--workers", "1",
-                 "--no-progress", "--target-entropy", "-3", "--critic-layer-norm", "--resume"]) == 0
+                 "--no-progress", *flags, "--resume"]) == 0
+    assert json.loads((out / "summary.json").read_text())["steps"] == 400
 
 
 def test_real_validation_rides(tmp_path):
