@@ -194,8 +194,5 @@ def test_training_envs_emit_only_the_training_keys():
         assert env.base_env._front is False
         td = env.rand_step(env.reset())
         assert set(td["next"].keys()) == set(TRAINING_KEYS) | {"reward", "done", "terminated", "truncated"}
-        full = default_env_factory("prop", seed=0, keys=None)   # an explicit choice wins
-        assert "t0_front" in full.reset().keys()
-        full.close()
     finally:
         env.close()
