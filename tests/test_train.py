@@ -7,6 +7,7 @@ import torch
 from whipple_rl.trainers.checkpoint import CHECKPOINT_NAME, load_checkpoint, load_deterministic_actor
 from whipple_rl.trainers.presets import PRESETS, Preset, get_preset
 from whipple_rl.trainers.standin import StandinRanges, standin_config
+from whipple_rl.trainers.curriculum import validation_success
 from whipple_rl.trainers.trainer import EXIT_NAN, Trainer, train
 
 
@@ -158,6 +159,33 @@ def test_real_validation_rides(tmp_path):
     assert tr.validate() == [1.0] * 4      # all rides, as the paper scores them
     tr.cfg.val_early_stop = True
     assert tr.validate() == [1.0]          # the first ride decides: the validation has failed
+
+
+def test_validation_with_the_helper_process(tmp_path):
+    """With val_helper, validate() rides half the rides here and half in the helper process, whose env
+    is seeded apart (seed * 7919 + 104 730): its rides are those of such an env in this process."""
+    from whipple_rl.trainers.standin import make_standin_env
+    from whipple_rl.trainers.validation import validation_errors
+
+    cfg = standin_config(tmp_path, total_steps=0, val_rides=4, val_ride_steps=40, val_early_stop=False,
+                         val_helper=True, env_kwargs={"max_steps": 200, "eta_y": 1e9})
+    tr = Trainer(cfg)
+    tr._t_start = 0.0
+    tr._setup()
+    try:
+        errors = tr.validate()
+        assert len(errors) == 4 and all(0.0 <= e < 1.0 for e in errors)
+        assert tr.val_env.reset_count == 2          # this process rode two of the four
+        twin = make_standin_env(seed=cfg.seed * 7919 + 104_730, **cfg.env_kwargs)
+        twin.set_reset_ranges(tr.curriculum.ranges(0))
+        assert errors[2:] == validation_errors(twin, tr.det, 2, 40, "t0", cfg.eta_y, cfg.eta_e, early_stop=False)
+        tr.val_env.eta_y = 0.0     # this side's first ride fails: with early stop the validation has failed
+        tr.cfg.val_early_stop = True
+        errors = tr.validate()
+        assert errors[0] == 1.0 and not validation_success(errors, cfg.eta_e)
+    finally:
+        tr._val_helper.close()
+    assert not tr._val_helper.is_alive()
 
 
 def test_ctrl_c_writes_checkpoint_and_exits_0(tmp_path):

@@ -22,3 +22,58 @@ def test_better_fallback_prefers_harder_ranges_then_lower_error(part, error, exp
     best = {"validation_part": 2, "validation_error": 0.1}
     assert better_fallback(part, error, best) is expected
     assert better_fallback(part, error, None) is True
+
+
+def test_validation_helper_rides_as_one_process_would():
+    """The helper's rides are those of an env of the same factory and seed in this process; a failed
+    ride on one side stops the other (shared event); the helper is stopped by close()."""
+    from whipple_rl.trainers.standin import StandinRanges
+    from whipple_rl.trainers.validation import ValidationHelper
+
+    actor = deterministic_actor(16, (8, 8))
+    ranges = StandinRanges.for_part(2)
+    helper = ValidationHelper(make_standin_env, "prop", 123, {"max_steps": 200, "eta_y": 1e9}, 16, (8, 8))
+    try:
+        helper.start(actor.net.state_dict(), ranges, 3, 30, "t0", 3.5, 0.2, early_stop=False)
+        got = helper.result()
+        here = make_standin_env(seed=123, max_steps=200, eta_y=1e9)
+        here.set_reset_ranges(ranges)
+        assert got == validation_errors(here, actor, 3, 30, "t0", 3.5, 0.2, early_stop=False)
+        assert len(got) == 3 and all(0.0 <= e <= 1.0 for e in got) and len(set(got)) > 1
+        # a failure here (before the helper's job) means the helper starts no ride
+        helper.start(actor.net.state_dict(), ranges, 3, 30, "t0", 3.5, 0.2, early_stop=True)
+        helper.stop_event.set()
+        assert helper.result() == []
+        with pytest.raises(RuntimeError, match="result"):
+            helper.start(actor.net.state_dict(), ranges, 1, 30, "t0", 3.5, 0.2, True)
+            helper.start(actor.net.state_dict(), ranges, 1, 30, "t0", 3.5, 0.2, True)
+        helper.result()
+    finally:
+        helper.close()
+    assert not helper.is_alive()
+
+
+def test_validation_helper_reports_a_failing_env_as_an_error():
+    from whipple_rl.trainers.validation import ValidationHelper
+
+    helper = ValidationHelper(make_standin_env, "prop", 0, {"no_such_argument": 1}, 16, (8, 8))
+    try:
+        helper.start(deterministic_actor(16, (8, 8)).net.state_dict(), None, 2, 30, "t0", 3.5, 0.2, True)
+        with pytest.raises(RuntimeError, match="validation helper failed: TypeError"):
+            helper.result()
+    finally:
+        helper.close()
+
+
+@pytest.mark.parametrize("flag, expected", [([], False), (["--validation-helper", "on"], True),
+                                            (["--validation-helper", "off"], False)])
+def test_train_cli_validation_helper_flag(tmp_path, flag, expected):
+    import argparse
+
+    from whipple_rl.trainers.cli import add_arguments, config_from_args
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    cfg = config_from_args(parser.parse_args(["--total-steps", "10", "--out", str(tmp_path)] + flag))
+    assert cfg.val_helper is expected
+    assert ("--validation-helper on" in cfg.command) is expected

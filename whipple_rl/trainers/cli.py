@@ -60,6 +60,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--compile", action="store_true",
                         help="run the SAC loss under torch.compile with fused Adam: the same updates, "
                              "faster once compiled (the first update compiles, about a minute on 2 cores)")
+    parser.add_argument("--validation-helper", choices=("on", "off"), default="off",
+                        help="on: a second process rides half of each validation's rides at the same time "
+                             "(validation.ValidationHelper)")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
     parser.add_argument("--workers", type=int, default=None, help="override the preset's env workers")
     parser.add_argument("--no-progress", action="store_true",
@@ -106,7 +109,8 @@ def config_from_args(args: argparse.Namespace):
                        keep_validated=args.keep_validated, mirror_augment=args.mirror_augment,
                        init_actor=args.init_actor, start_part=args.start_part, critic_warmup=args.critic_warmup,
                        actor_lr=args.actor_lr, min_gap_complete=gap, compile_update=args.compile,
-                       randomization=randomization, command=_command_line(args), **extra)
+                       randomization=randomization, val_helper=args.validation_helper == "on",
+                       command=_command_line(args), **extra)
 
 
 def _command_line(args: argparse.Namespace) -> str:
@@ -149,6 +153,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts.append("--compile")
     if args.validation_gap_after_curriculum is not None:
         parts += ["--validation-gap-after-curriculum", str(args.validation_gap_after_curriculum)]
+    if args.validation_helper != "off":
+        parts += ["--validation-helper", args.validation_helper]
     if args.checkpoint_every != 25_000:
         parts += ["--checkpoint-every", str(args.checkpoint_every)]
     if args.workers is not None:

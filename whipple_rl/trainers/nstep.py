@@ -39,20 +39,21 @@ def n_step_transitions(batch: TensorDictBase, n: int, gamma: float) -> TensorDic
     traj = batch.get(TRAJ_KEY).reshape(T)
     reward = batch.get(("next", "reward"))
     ret = reward.clone()
-    last = torch.arange(T)                       # index of the last step each transition spans
+    steps = torch.arange(T)
+    last = steps.clone()                         # index of the last step each transition spans
     open_ = torch.ones(T, dtype=torch.bool)      # the look-ahead of t may still extend
     for k in range(1, n):
-        ahead = torch.arange(T) + k
+        ahead = steps + k
         inside = ahead < T
         same = torch.zeros(T, dtype=torch.bool)
         same[inside] = traj[ahead[inside]] == traj[inside]
         open_ = open_ & same
-        idx = torch.where(open_, ahead, last).clamp(max=T - 1)
+        idx = torch.where(open_, ahead, last)   # open_ is False wherever ahead >= T
         ret = ret + torch.where(open_.view(-1, *([1] * (reward.dim() - 1))), gamma ** k * reward[idx], 0.0)
         last = idx
     out = batch.clone()
     nxt = batch.get("next")
     out.set("next", nxt[last])                   # next observation, done flags, ... of step t+m-1
     out.set(("next", "reward"), ret)
-    out.set(STEPS_KEY, (last - torch.arange(T) + 1).view(T, 1))
+    out.set(STEPS_KEY, (last - steps + 1).view(T, 1))
     return out

@@ -37,7 +37,7 @@ from .collection import REPLAY_KEYS, Collection, default_env_factory, sigint, wo
 from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, validation_success
 from .presets import PRESETS, Preset
 from .randomization import DomainRandomization
-from .validation import better_fallback, validation_errors
+from .validation import ValidationHelper, better_fallback, validation_errors
 
 EXIT_OK, EXIT_ERROR, EXIT_NAN = 0, 2, 3
 VALIDATED_DIR = "validated"   # snapshots of successful validations after the curriculum end (keep_validated)
@@ -68,6 +68,8 @@ class TrainConfig:
     val_rides: int = 10
     val_early_stop: bool = True        # stop a validation at its first ride with e_i > eta_e (same decision)
     val_ride_steps: int = 600          # 30 s at 0.05 s per control step
+    val_helper: bool = False           # ride half of each validation in a second process
+                                       # (validation.ValidationHelper; about halves a validation on 2 cores)
     eta_y: float = ETA_Y
     eta_e: float = ETA_E
     distance_key: str = "t0"           # per-step distance t0 (m) under ("next", key), as the env gives it
@@ -199,6 +201,10 @@ class Trainer:
         self._ep_done_rewards: list[float] = []
         self._ep_done_lens: list[int] = []
         self._loggers = self._make_loggers()
+        self._val_helper = None
+        if cfg.val_helper and cfg.val_rides > 1:  # started here: it builds its env while the run warms up
+            self._val_helper = ValidationHelper(self._factory(), cfg.settings, cfg.seed * 7919 + 104_730,
+                                                cfg.env_kwargs, self.n_obs, p.hidden, self.obs_scale)
 
     def _load_initial_actor(self, source: str) -> dict:
         """Load the actor network of ``source`` (checkpoint.initial_actor_state) into the learner."""
@@ -437,9 +443,18 @@ class Trainer:
         cfg = self.cfg
         t0 = time.perf_counter()
         self.det.net.load_state_dict(self.sac.actor_net.state_dict())
-        self.val_env.set_reset_ranges(self.curriculum.ranges(self.steps))
-        errors = validation_errors(self.val_env, self.det, cfg.val_rides, cfg.val_ride_steps, cfg.distance_key,
-                                   cfg.eta_y, cfg.eta_e, early_stop=cfg.val_early_stop)
+        ranges = self.curriculum.ranges(self.steps)
+        self.val_env.set_reset_ranges(ranges)
+        own, helper = cfg.val_rides, self._val_helper
+        if helper is not None:  # the helper rides the second half, at the same time
+            own = (cfg.val_rides + 1) // 2
+            helper.start(self.det.net.state_dict(), ranges, cfg.val_rides - own, cfg.val_ride_steps,
+                         cfg.distance_key, cfg.eta_y, cfg.eta_e, cfg.val_early_stop)
+        errors = validation_errors(self.val_env, self.det, own, cfg.val_ride_steps, cfg.distance_key,
+                                   cfg.eta_y, cfg.eta_e, early_stop=cfg.val_early_stop,
+                                   stop=None if helper is None else helper.stop_event)
+        if helper is not None:
+            errors += helper.result()
         self.time_validation_s += time.perf_counter() - t0
         return errors
 
@@ -638,6 +653,8 @@ class Trainer:
                 self.val_env.close()
             except Exception:
                 pass
+            if self._val_helper is not None:
+                self._val_helper.close()
         if status != "nan_loss" and cfg.export:
             self._export()
         summary = self.write_summary(status)
