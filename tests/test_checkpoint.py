@@ -143,3 +143,15 @@ def test_resume_with_saved_buffer_keeps_the_transitions(tmp_path):
     rows = [(int(float(s)), float(v)) for s, v in csv.reader(open(next(out.rglob("buffer_size.csv"))))]
     first_after = min((r for r in rows if r[0] > 1000), key=lambda r: r[0])
     assert first_after[1] > 1000
+
+
+def test_a_checkpoint_saved_before_newer_preset_fields_resumes_under_the_same_preset(tmp_path):
+    """A preset saved without the fields added later (target_entropy, critic_layer_norm, n_step) matches
+    the same preset with those fields at their defaults, and still differs where a value does."""
+    fast = PRESETS["fast"].to_dict()
+    old = {k: v for k, v in fast.items() if k not in ("target_entropy", "critic_layer_norm", "n_step")}
+    path = tmp_path / CHECKPOINT_NAME
+    torch.save({"format": "whipple-rl-checkpoint", "version": 1, "settings": "prop", "preset": old}, path)
+    assert load_checkpoint(path, "prop", fast)["settings"] == "prop"
+    with pytest.raises(CheckpointError, match="differs from 'fast' in n_step"):
+        load_checkpoint(path, "prop", PRESETS["fast"].with_(n_step=3).to_dict())

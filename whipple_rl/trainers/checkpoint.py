@@ -99,6 +99,18 @@ def _load(path: Path, expected_format: str) -> dict:
     return data
 
 
+def _with_preset_defaults(saved: dict) -> dict:
+    """A checkpoint's preset dict with the fields added since it was written at their defaults (so
+    that a run saved before ``n_step`` existed resumes under the same preset); as saved if it does
+    not make a ``Preset``."""
+    from .presets import Preset
+
+    try:
+        return Preset.from_dict(saved).to_dict()
+    except (TypeError, ValueError, KeyError):
+        return dict(saved)
+
+
 def load_checkpoint(path: str | os.PathLike, settings: str | None = None,
                     preset: dict | None = None) -> dict:
     """Load a training checkpoint; with ``settings``/``preset`` given, check that they match.
@@ -114,8 +126,9 @@ def load_checkpoint(path: str | os.PathLike, settings: str | None = None,
     if settings is not None and data["settings"] != settings:
         raise CheckpointError(f"{str(path)!r} was trained with settings {data['settings']!r}, "
                               f"not {settings!r}; use the same --settings or another --out")
-    if preset is not None and data["preset"] != preset:
-        diff = sorted(k for k in set(preset) | set(data["preset"]) if preset.get(k) != data["preset"].get(k))
+    saved = _with_preset_defaults(data["preset"])
+    if preset is not None and saved != preset:
+        diff = sorted(k for k in set(preset) | set(saved) if preset.get(k) != saved.get(k))
         raise CheckpointError(f"{str(path)!r} was trained with preset {data['preset'].get('name')!r} "
                               f"which differs from {preset.get('name')!r} in {', '.join(diff)}; "
                               f"use the same --preset or another --out")
