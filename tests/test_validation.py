@@ -26,7 +26,7 @@ def test_better_fallback_prefers_harder_ranges_then_lower_error(part, error, exp
 
 def test_validation_helper_rides_as_one_process_would():
     """The helper's rides are those of an env of the same factory and seed in this process; a failed
-    ride on one side stops the other (shared event); the helper is stopped by close()."""
+    ride on one side stops the other (shared event); a failing job is reported; close() stops it."""
     from whipple_rl.trainers.standin import StandinRanges
     from whipple_rl.trainers.validation import ValidationHelper
 
@@ -48,21 +48,16 @@ def test_validation_helper_rides_as_one_process_would():
             helper.start(actor.net.state_dict(), ranges, 1, 30, "t0", 3.5, 0.2, True)
             helper.start(actor.net.state_dict(), ranges, 1, 30, "t0", 3.5, 0.2, True)
         helper.result()
+        # a job that fails in the helper (no reset ranges: the reset raises) is an error here, and
+        # the helper takes the next job
+        helper.start(actor.net.state_dict(), None, 1, 30, "t0", 3.5, 0.2, True)
+        with pytest.raises(RuntimeError, match="validation helper failed: AttributeError"):
+            helper.result()
+        helper.start(actor.net.state_dict(), ranges, 1, 30, "t0", 3.5, 0.2, True)
+        assert len(helper.result()) == 1
     finally:
         helper.close()
     assert not helper.is_alive()
-
-
-def test_validation_helper_reports_a_failing_env_as_an_error():
-    from whipple_rl.trainers.validation import ValidationHelper
-
-    helper = ValidationHelper(make_standin_env, "prop", 0, {"no_such_argument": 1}, 16, (8, 8))
-    try:
-        helper.start(deterministic_actor(16, (8, 8)).net.state_dict(), None, 2, 30, "t0", 3.5, 0.2, True)
-        with pytest.raises(RuntimeError, match="validation helper failed: TypeError"):
-            helper.result()
-    finally:
-        helper.close()
 
 
 @pytest.mark.parametrize("flag, expected", [([], False), (["--validation-helper", "on"], True),
