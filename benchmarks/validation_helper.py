@@ -51,10 +51,7 @@ def main() -> None:
             validation_errors(env, actor, args.rides, **ride)
             times["alone"].append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            own = (args.rides + 1) // 2
-            helper.start(actor.net.state_dict(), ranges, args.rides - own, 600, "t0", ETA_Y, ETA_E, False)
-            validation_errors(env, actor, own, stop=helper.stop_event, **ride)
-            helper.result()
+            helper.validate(env, actor, ranges, args.rides, **ride)
             times["with_helper"].append(time.perf_counter() - t0)
     finally:
         helper.close()

@@ -55,6 +55,13 @@ def test_validation_helper_rides_as_one_process_would():
             helper.result()
         helper.start(actor.net.state_dict(), ranges, 1, 30, "t0", 3.5, 0.2, True)
         assert len(helper.result()) == 1
+        # validate(): the first half here (on this env, its ranges set), the rest in the helper
+        mine = make_standin_env(seed=7, max_steps=200, eta_y=1e9)
+        got = helper.validate(mine, actor, ranges, 5, 30, "t0", 3.5, 0.2, early_stop=False)
+        twin = make_standin_env(seed=7, max_steps=200, eta_y=1e9)
+        twin.set_reset_ranges(ranges)
+        assert len(got) == 5 and mine.reset_count == 3 and mine.get_reset_ranges() == ranges
+        assert got[:3] == validation_errors(twin, actor, 3, 30, "t0", 3.5, 0.2, early_stop=False)
     finally:
         helper.close()
     assert not helper.is_alive()

@@ -444,17 +444,13 @@ class Trainer:
         t0 = time.perf_counter()
         self.det.net.load_state_dict(self.sac.actor_net.state_dict())
         ranges = self.curriculum.ranges(self.steps)
-        self.val_env.set_reset_ranges(ranges)
-        own, helper = cfg.val_rides, self._val_helper
-        if helper is not None:  # the helper rides the second half, at the same time
-            own = (cfg.val_rides + 1) // 2
-            helper.start(self.det.net.state_dict(), ranges, cfg.val_rides - own, cfg.val_ride_steps,
-                         cfg.distance_key, cfg.eta_y, cfg.eta_e, cfg.val_early_stop)
-        errors = validation_errors(self.val_env, self.det, own, cfg.val_ride_steps, cfg.distance_key,
-                                   cfg.eta_y, cfg.eta_e, early_stop=cfg.val_early_stop,
-                                   stop=None if helper is None else helper.stop_event)
-        if helper is not None:
-            errors += helper.result()
+        if self._val_helper is not None:  # half the rides here, half in the helper, at the same time
+            errors = self._val_helper.validate(self.val_env, self.det, ranges, cfg.val_rides, cfg.val_ride_steps,
+                                               cfg.distance_key, cfg.eta_y, cfg.eta_e, cfg.val_early_stop)
+        else:
+            self.val_env.set_reset_ranges(ranges)
+            errors = validation_errors(self.val_env, self.det, cfg.val_rides, cfg.val_ride_steps, cfg.distance_key,
+                                       cfg.eta_y, cfg.eta_e, early_stop=cfg.val_early_stop)
         self.time_validation_s += time.perf_counter() - t0
         return errors
 

@@ -85,8 +85,9 @@ class ValidationHelper:
     state each job sends. The process starts at once (spawn; it imports torch and Exudyn and builds
     its env in the background) and ignores Ctrl-C; ``close`` stops it.
 
-    Use: ``start(...)`` sends a job of ``rides`` rides, the caller rides its own share with
-    ``validation_errors(..., stop=helper.stop_event)``, then ``result()`` waits for the helper's errors.
+    Use: ``validate(env, actor, ranges, rides, ...)`` rides one validation, half here and half there;
+    underneath, ``start(...)`` sends the helper a job of ``rides`` rides, the caller rides its own share
+    with ``validation_errors(..., stop=helper.stop_event)``, then ``result()`` waits for the helper's errors.
     With early stop, a failed ride on either side sets the shared event and no new ride starts on
     either, so the decision (every ride passes) is that of one process riding all of them; how many
     rides a failed validation counts depends on timing.
@@ -114,6 +115,7 @@ class ValidationHelper:
         if self._busy:
             raise RuntimeError("ValidationHelper.start: the previous job's result() was not taken")
         self.stop_event.clear()
+        # copies: sending a tensor through the pipe moves its storage to shared memory
         state = {k: v.detach().cpu().clone() for k, v in actor_state.items()}
         self._conn.send((state, ranges, int(rides), int(ride_steps), distance_key, float(eta_y),
                          float(eta_e), bool(early_stop)))
@@ -130,6 +132,18 @@ class ValidationHelper:
         if isinstance(out, str):
             raise RuntimeError(f"the validation helper failed: {out}")
         return out
+
+    def validate(self, env, actor, ranges, rides: int, ride_steps: int, distance_key: str, eta_y: float,
+                 eta_e: float, early_stop: bool = True) -> list[float]:
+        """One validation shared with the helper: ``env`` (its reset ranges set to ``ranges`` here) rides
+        the first ceil(rides / 2) rides with ``actor`` in this process while the helper rides the rest
+        at the same time; the errors e_i of this process's rides, then the helper's."""
+        own = (rides + 1) // 2
+        env.set_reset_ranges(ranges)
+        self.start(actor.net.state_dict(), ranges, rides - own, ride_steps, distance_key, eta_y, eta_e, early_stop)
+        errors = validation_errors(env, actor, own, ride_steps, distance_key, eta_y, eta_e, early_stop,
+                                   stop=self.stop_event)
+        return errors + self.result()
 
     def is_alive(self) -> bool:
         """Is the helper process running?"""
