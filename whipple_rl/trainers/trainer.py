@@ -163,7 +163,8 @@ class Trainer:
         np.random.seed(cfg.seed % 2**32)
         random.seed(cfg.seed)
         torch.set_num_threads(p.torch_threads)
-        self.val_env = self._factory()(cfg.settings, seed=cfg.seed * 7919 + 104_729, **cfg.env_kwargs)
+        self._val_seed = cfg.seed * 7919 + 104_729   # the helper's env, if any, gets the next seed
+        self.val_env = self._factory()(cfg.settings, seed=self._val_seed, **cfg.env_kwargs)
         self.n_obs = int(self.val_env.observation_spec["observation"].shape[-1])
         base = getattr(self.val_env, "base_env", self.val_env)   # the workers' envs are made alike
         if cfg.randomization is not None and cfg.randomization.changes_bicycle() and not hasattr(base, "set_bicycle"):
@@ -203,7 +204,7 @@ class Trainer:
         self._loggers = self._make_loggers()
         self._val_helper = None
         if cfg.val_helper and cfg.val_rides > 1:  # started here: it builds its env while the run warms up
-            self._val_helper = ValidationHelper(self._factory(), cfg.settings, cfg.seed * 7919 + 104_730,
+            self._val_helper = ValidationHelper(self._factory(), cfg.settings, self._val_seed + 1,
                                                 cfg.env_kwargs, self.n_obs, p.hidden, self.obs_scale)
 
     def _load_initial_actor(self, source: str) -> dict:
