@@ -55,8 +55,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--n-step", type=int, default=None, metavar="N",
                         help="override the preset's n-step transitions: the critics bootstrap N control steps "
                              "ahead (Preset.n_step; 1 is SAC's one-step target)")
-    parser.add_argument("--critic-layer-norm", action="store_true",
-                        help="LayerNorm after each hidden layer of the two Q networks (Preset.critic_layer_norm)")
+    parser.add_argument("--critic-layer-norm", nargs="?", const="on", choices=("on", "off"), default=None,
+                        help="on (or the bare flag): LayerNorm after each hidden layer of the two Q networks; "
+                             "off: plain ReLU layers; default: the preset's (Preset.critic_layer_norm)")
     parser.add_argument("--compile", action="store_true",
                         help="run the SAC loss under torch.compile with fused Adam: the same updates, "
                              "faster once compiled (the first update compiles, about a minute on 2 cores)")
@@ -86,8 +87,8 @@ def config_from_args(args: argparse.Namespace):
     overrides = (("lr", args.lr), ("alpha_init", args.alpha_init), ("utd", args.utd),
                  ("target_entropy", args.target_entropy), ("n_step", args.n_step))
     changes = {k: v for k, v in overrides if v is not None}
-    if args.critic_layer_norm:
-        changes["critic_layer_norm"] = True
+    if args.critic_layer_norm is not None:
+        changes["critic_layer_norm"] = args.critic_layer_norm == "on"
     if changes:
         preset = preset.with_(**changes)  # ValueError for values <= 0
     if args.critic_warmup < 0:
@@ -147,8 +148,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--target-entropy", repr(args.target_entropy)]
     if args.n_step is not None:
         parts += ["--n-step", str(args.n_step)]
-    if args.critic_layer_norm:
-        parts.append("--critic-layer-norm")
+    if args.critic_layer_norm is not None:
+        parts += ["--critic-layer-norm", args.critic_layer_norm]
     if args.compile:
         parts.append("--compile")
     if args.validation_gap_after_curriculum is not None:
