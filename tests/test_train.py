@@ -211,6 +211,26 @@ def test_validation_with_the_helper_process(tmp_path):
     assert not tr._val_helper.is_alive()
 
 
+def test_validation_speeds_spread_rides_the_ends_of_the_speed_range(tmp_path, monkeypatch):
+    """val_speeds="spread": each validation ride of part 2 gets its own speed, 2 and 7 m/s first; the
+    summary records the choice; an unknown choice is refused before any ride."""
+    cfg = standin_config(tmp_path, total_steps=0, val_rides=3, val_ride_steps=20, val_early_stop=False,
+                         val_speeds="spread", env_kwargs={"max_steps": 200, "eta_y": 1e9})
+    tr = Trainer(cfg)
+    tr._t_start = 0.0
+    tr._setup()
+    tr.curriculum.state.part = 2
+    seen = []
+    set_ranges = tr.val_env.set_reset_ranges
+    monkeypatch.setattr(tr.val_env, "set_reset_ranges", lambda r: (seen.append(r.speed), set_ranges(r)))
+    assert len(tr.validate()) == 3 and seen == [(2.0, 2.0), (7.0, 7.0), (4.5, 4.5)]
+    assert tr.summary("done")["validation_speeds"] == "spread"
+    bad = Trainer(standin_config(tmp_path / "bad", total_steps=0, val_speeds="even"))
+    bad._t_start = 0.0
+    with pytest.raises(ValueError, match="val_speeds"):
+        bad._setup()
+
+
 def test_ctrl_c_writes_checkpoint_and_exits_0(tmp_path):
     def interrupt(tr):
         if tr.steps >= 600:

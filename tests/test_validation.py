@@ -3,7 +3,7 @@ import pytest
 
 from whipple_rl.trainers.agent import deterministic_actor
 from whipple_rl.trainers.standin import make_standin_env
-from whipple_rl.trainers.validation import better_fallback, validation_errors
+from whipple_rl.trainers.validation import better_fallback, ride_ranges, validation_errors
 
 
 def test_validation_errors_scores_each_ride_and_stops_at_the_first_failure():
@@ -15,6 +15,37 @@ def test_validation_errors_scores_each_ride_and_stops_at_the_first_failure():
     env.eta_y = 0.0       # every ride fails at its first step: e_i = 1
     assert validation_errors(env, actor, 3, 30, "t0", 3.5, 0.2, early_stop=False) == [1.0] * 3
     assert validation_errors(env, actor, 3, 30, "t0", 3.5, 0.2, early_stop=True) == [1.0]
+
+
+def test_ride_ranges_spread_the_speeds_over_the_interval_ends_first():
+    from whipple_rl.envs.ranges import ResetRanges
+
+    part4 = ResetRanges.for_part(4)
+    assert ride_ranges(part4, 3) == [part4] * 3                  # the paper's: every ride draws
+    spread = ride_ranges(part4, 5, "spread")
+    assert [r.speed for r in spread] == [(2.0, 2.0), (7.0, 7.0), (3.25, 3.25), (5.75, 5.75), (4.5, 4.5)]
+    assert all(r.path == part4.path and r.roll == part4.roll for r in spread)   # only the speed is fixed
+    assert sorted(r.speed[0] for r in ride_ranges(part4, 10, "spread")) == pytest.approx(
+        [2 + 5 * i / 9 for i in range(10)])
+    part1 = ResetRanges.for_part(1)                               # one speed: nothing to spread
+    assert ride_ranges(part1, 4, "spread") == [part1] * 4
+    with pytest.raises(ValueError, match="random.*spread"):
+        ride_ranges(part4, 4, "even")
+
+
+def test_validation_errors_sets_each_rides_ranges(monkeypatch):
+    from whipple_rl.trainers.standin import StandinRanges
+
+    env = make_standin_env(seed=0, max_steps=200, eta_y=1e9)
+    seen = []
+    set_ranges = env.set_reset_ranges
+    monkeypatch.setattr(env, "set_reset_ranges", lambda r: (seen.append(r), set_ranges(r)))
+    per_ride = ride_ranges(StandinRanges.for_part(2), 3, "spread")
+    errors = validation_errors(env, deterministic_actor(16, (8, 8)), 3, 20, "t0", 3.5, 0.2, early_stop=False,
+                               ranges=per_ride)
+    assert len(errors) == 3 and seen == per_ride and [r.speed[0] for r in seen] == [2.0, 7.0, 4.5]
+    with pytest.raises(ValueError, match="2 reset ranges for 3 rides"):
+        validation_errors(env, deterministic_actor(16, (8, 8)), 3, 20, "t0", 3.5, 0.2, ranges=per_ride[:2])
 
 
 @pytest.mark.parametrize("part, error, expected", [(1, 0.3, False), (3, 0.5, True), (2, 0.09, True), (2, 0.11, False)])
@@ -55,13 +86,17 @@ def test_validation_helper_rides_as_one_process_would():
             helper.result()
         helper.start(actor.net.state_dict(), ranges, 1, 30, "t0", 3.5, 0.2, True)
         assert len(helper.result()) == 1
-        # validate(): the first half here (on this env, its ranges set), the rest in the helper
+        # validate(): half the rides here (on this env, its ranges set), the rest in the helper
         mine = make_standin_env(seed=7, max_steps=200, eta_y=1e9)
         got = helper.validate(mine, actor, ranges, 5, 30, "t0", 3.5, 0.2, early_stop=False)
         twin = make_standin_env(seed=7, max_steps=200, eta_y=1e9)
         twin.set_reset_ranges(ranges)
         assert len(got) == 5 and mine.reset_count == 3 and mine.get_reset_ranges() == ranges
         assert got[:3] == validation_errors(twin, actor, 3, 30, "t0", 3.5, 0.2, early_stop=False)
+        # per-ride ranges: the even-numbered rides here, the odd-numbered ones in the helper
+        per_ride = ride_ranges(ranges, 4, "spread")
+        got = helper.validate(mine, actor, per_ride, 4, 30, "t0", 3.5, 0.2, early_stop=False)
+        assert len(got) == 4 and mine.reset_count == 5 and mine.get_reset_ranges() == per_ride[2]
     finally:
         helper.close()
     assert not helper.is_alive()
@@ -79,3 +114,16 @@ def test_train_cli_validation_helper_flag(tmp_path, flag, expected):
     cfg = config_from_args(parser.parse_args(["--total-steps", "10", "--out", str(tmp_path)] + flag))
     assert cfg.val_helper is expected
     assert ("--validation-helper on" in cfg.command) is expected
+
+
+def test_train_cli_validation_speeds_flag(tmp_path):
+    import argparse
+
+    from whipple_rl.trainers.cli import add_arguments, config_from_args
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    base = ["--total-steps", "10", "--out", str(tmp_path)]
+    assert config_from_args(parser.parse_args(base)).val_speeds == "random"
+    cfg = config_from_args(parser.parse_args(base + ["--validation-speeds", "spread"]))
+    assert cfg.val_speeds == "spread" and "--validation-speeds spread" in cfg.command

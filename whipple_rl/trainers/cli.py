@@ -64,6 +64,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--validation-helper", choices=("on", "off"), default="off",
                         help="on: a second process rides half of each validation's rides at the same time "
                              "(validation.ValidationHelper)")
+    parser.add_argument("--validation-speeds", choices=("random", "spread"), default="random",
+                        help="random: each validation ride draws its speed from the curriculum's range (the "
+                             "paper's); spread: the rides' speeds evenly spaced over it, both ends included")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
     parser.add_argument("--workers", type=int, default=None, help="override the preset's env workers")
     parser.add_argument("--no-progress", action="store_true",
@@ -111,6 +114,7 @@ def config_from_args(args: argparse.Namespace):
                        init_actor=args.init_actor, start_part=args.start_part, critic_warmup=args.critic_warmup,
                        actor_lr=args.actor_lr, min_gap_complete=gap, compile_update=args.compile,
                        randomization=randomization, val_helper=args.validation_helper == "on",
+                       val_speeds=args.validation_speeds,
                        command=_command_line(args), **extra)
 
 
@@ -156,6 +160,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--validation-gap-after-curriculum", str(args.validation_gap_after_curriculum)]
     if args.validation_helper != "off":
         parts += ["--validation-helper", args.validation_helper]
+    if args.validation_speeds != "random":
+        parts += ["--validation-speeds", args.validation_speeds]
     if args.checkpoint_every != 25_000:
         parts += ["--checkpoint-every", str(args.checkpoint_every)]
     if args.workers is not None:

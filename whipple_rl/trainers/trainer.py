@@ -37,7 +37,7 @@ from .collection import REPLAY_KEYS, Collection, default_env_factory, sigint, wo
 from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, validation_success
 from .presets import PRESETS, Preset
 from .randomization import DomainRandomization
-from .validation import ValidationHelper, better_fallback, validation_errors
+from .validation import VALIDATION_SPEEDS, ValidationHelper, better_fallback, ride_ranges, validation_errors
 
 EXIT_OK, EXIT_ERROR, EXIT_NAN = 0, 2, 3
 VALIDATED_DIR = "validated"   # snapshots of successful validations after the curriculum end (keep_validated)
@@ -70,6 +70,8 @@ class TrainConfig:
     val_ride_steps: int = 600          # 30 s at 0.05 s per control step
     val_helper: bool = False           # ride half of each validation in a second process
                                        # (validation.ValidationHelper; about halves a validation on 2 cores)
+    val_speeds: str = "random"         # "random": each ride's speed drawn from the ranges (the paper's);
+                                       # "spread": evenly spaced over them, ends included (validation.ride_ranges)
     eta_y: float = ETA_Y
     eta_e: float = ETA_E
     distance_key: str = "t0"           # per-step distance t0 (m) under ("next", key), as the env gives it
@@ -178,6 +180,8 @@ class Trainer:
             raise ValueError(f"start_part must be 1..4, got {cfg.start_part!r}")
         if cfg.critic_warmup < 0:
             raise ValueError(f"critic_warmup must be >= 0, got {cfg.critic_warmup!r}")
+        if cfg.val_speeds not in VALIDATION_SPEEDS:
+            raise ValueError(f"val_speeds must be one of {VALIDATION_SPEEDS}, got {cfg.val_speeds!r}")
         if cfg.min_gap_complete is not None and (isinstance(cfg.min_gap_complete, bool)
                                                  or int(cfg.min_gap_complete) != cfg.min_gap_complete
                                                  or cfg.min_gap_complete < 0):
@@ -410,6 +414,7 @@ class Trainer:
             "start": getattr(self, "start_info", None), "critic_warmup": int(self.cfg.critic_warmup),
             "actor_lr": self.cfg.actor_lr,
             "validation_gap": int(self.cfg.min_gap), "validation_gap_after_curriculum": self.cfg.min_gap_complete,
+            "validation_speeds": self.cfg.val_speeds,
             "steps": self.steps, "updates": self.updates, "episodes": self.episodes,
             "curriculum_part": self.curriculum.part, "curriculum_complete": self.curriculum.complete,
             "steps_to_curriculum_end": self.curriculum.state.steps_to_end,
@@ -444,14 +449,13 @@ class Trainer:
         cfg = self.cfg
         t0 = time.perf_counter()
         self.det.net.load_state_dict(self.sac.actor_net.state_dict())
-        ranges = self.curriculum.ranges(self.steps)
+        ranges = ride_ranges(self.curriculum.ranges(self.steps), cfg.val_rides, cfg.val_speeds)
         if self._val_helper is not None:  # half the rides here, half in the helper, at the same time
             errors = self._val_helper.validate(self.val_env, self.det, ranges, cfg.val_rides, cfg.val_ride_steps,
                                                cfg.distance_key, cfg.eta_y, cfg.eta_e, cfg.val_early_stop)
         else:
-            self.val_env.set_reset_ranges(ranges)
             errors = validation_errors(self.val_env, self.det, cfg.val_rides, cfg.val_ride_steps, cfg.distance_key,
-                                       cfg.eta_y, cfg.eta_e, early_stop=cfg.val_early_stop)
+                                       cfg.eta_y, cfg.eta_e, early_stop=cfg.val_early_stop, ranges=ranges)
         self.time_validation_s += time.perf_counter() - t0
         return errors
 
