@@ -36,3 +36,25 @@ def test_bad_ranges(kwargs):
         ResetRanges(**kwargs)
     with pytest.raises(ValueError, match="part"):
         ResetRanges.for_part(5)
+
+
+def test_speed_sampling_arcsine_draws_more_rides_near_both_ends():
+    """speed_sampling="arcsine": speeds a + (b - a) Beta(1/2, 1/2), inside [a, b], about a fifth in each
+    outer tenth (uniform: a tenth); a fixed speed stays fixed; an unknown choice is a ValueError."""
+    import numpy as np
+
+    from whipple_rl.envs import WhippleBicycleEnv
+    from whipple_rl.paths import Line, Path
+
+    line = Path.from_elements([Line(50.0)])   # a fixed path: the resets draw no random paths
+    fractions = {}
+    for sampling in ("uniform", "arcsine"):
+        env = WhippleBicycleEnv(ranges=ResetRanges.for_part(4), path=line, speed_sampling=sampling, seed=3)
+        v = np.array([float(env.reset()["speed"]) for _ in range(150)])
+        assert v.min() >= 2.0 - 1e-4 and v.max() <= 7.0 + 1e-4
+        fractions[sampling] = float(np.mean((v < 2.5) | (v > 6.5)))
+    assert fractions["arcsine"] > 0.28 and fractions["uniform"] < 0.28
+    fixed = WhippleBicycleEnv(ranges=ResetRanges.for_part(4), path=line, speed=3.0, speed_sampling="arcsine")
+    assert float(fixed.reset()["speed"]) == pytest.approx(3.0, abs=1e-3)
+    with pytest.raises(ValueError, match="speed_sampling"):
+        WhippleBicycleEnv(speed_sampling="ends")

@@ -231,6 +231,28 @@ def test_validation_speeds_spread_rides_the_ends_of_the_speed_range(tmp_path, mo
         bad._setup()
 
 
+def test_speed_sampling_reaches_the_training_env_only(tmp_path):
+    """speed_sampling="arcsine" goes to the collector's env, not to the validation env; the summary and
+    the command line record it; an unknown choice is refused."""
+    from whipple_rl.cli import main
+
+    seen = {}
+
+    def look(tr):
+        seen["train"] = tr.collection.env.base_env.speed_sampling
+        seen["val"] = getattr(tr.val_env, "base_env", tr.val_env).speed_sampling
+
+    res = train(standin_config(tmp_path / "a", total_steps=300, export=False, speed_sampling="arcsine"),
+                callbacks=[look])
+    assert res.status == "done" and seen == {"train": "arcsine", "val": "uniform"}
+    assert res.summary["speed_sampling"] == "arcsine"
+    assert main(["train", "--standin-env", "--total-steps", "100", "--out", str(tmp_path / "b"), "--workers", "1",
+                 "--no-progress", "--speed-sampling", "arcsine"]) == 0
+    assert "--speed-sampling arcsine" in json.loads((tmp_path / "b" / "summary.json").read_text())["command"]
+    with pytest.raises(ValueError, match="speed_sampling"):
+        train(standin_config(tmp_path / "c", total_steps=10, export=False, speed_sampling="ends"))
+
+
 def test_ctrl_c_writes_checkpoint_and_exits_0(tmp_path):
     def interrupt(tr):
         if tr.steps >= 600:

@@ -63,6 +63,12 @@ def _check_max_steps(max_episode_steps):
     return int(max_episode_steps)
 
 
+#: how a reset draws the speed from ``ranges.speed`` = (a, b): "uniform" (the paper's), or "arcsine":
+#: a + (b - a) * Beta(1/2, 1/2), whose density rises towards both ends (a fifth of the draws in the lowest
+#: tenth of the interval, against a tenth uniformly; the middle fifth gets an eighth)
+SPEED_SAMPLING = ("uniform", "arcsine")
+
+
 def _check_speed(speed):
     if speed is None:
         return None
@@ -82,6 +88,8 @@ class WhippleBicycleEnv(EnvBase):
         path: a ``whipple_rl.paths.Path`` to ride on every reset (the bicycle starts at its start), or
             None for a fresh random path per reset.
         speed: fixed forward velocity (m/s), or None to draw it from ``ranges.speed``.
+        speed_sampling: how that draw is made, ``SPEED_SAMPLING``: "uniform" (default, the paper's) or
+            "arcsine" (more rides near both ends of the interval).
         initial_state: "random" (Table 4), "reference" (upright, straight ahead, wheel angles and rates
             zero) or a q array (10,).
         max_episode_steps: None (the paper's rule: truncate after the ride covered two whole n_max
@@ -108,7 +116,8 @@ class WhippleBicycleEnv(EnvBase):
     batch_locked = True
 
     def __init__(self, params=None, config=None, ranges: Optional[ResetRanges] = None, path=None,
-                 speed: Optional[float] = None, initial_state="random", max_episode_steps=None,
+                 speed: Optional[float] = None, speed_sampling: str = "uniform", initial_state="random",
+                 max_episode_steps=None,
                  eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL, n_max: int = N_MAX, n_min: int = N_MIN,
                  seed: Optional[int] = None, keys: Optional[Sequence[str]] = None,
                  wrap_wheel_angles: bool = True, device=None):
@@ -133,6 +142,9 @@ class WhippleBicycleEnv(EnvBase):
         self.ranges = ranges if ranges is not None else ResetRanges.for_part(1)
         self._path_option = path
         self._speed_option = _check_speed(speed)
+        if speed_sampling not in SPEED_SAMPLING:
+            raise ValueError(f"speed_sampling must be one of {SPEED_SAMPLING}, got {speed_sampling!r}")
+        self.speed_sampling = speed_sampling
         self._initial_state = _check_initial_state(initial_state)
         self._max_episode_steps = _check_max_steps(max_episode_steps)
         self._rng = np.random.default_rng(seed)
@@ -259,7 +271,12 @@ class WhippleBicycleEnv(EnvBase):
         from ..paths import random_path
 
         rng, r = self._rng, self.ranges
-        speed = self._speed_option if self._speed_option is not None else float(rng.uniform(*r.speed))
+        if self._speed_option is not None:
+            speed = self._speed_option
+        elif self.speed_sampling == "arcsine":
+            speed = r.speed[0] + (r.speed[1] - r.speed[0]) * float(rng.beta(0.5, 0.5))
+        else:
+            speed = float(rng.uniform(*r.speed))
         path = self._path_option
         init = self._initial_state
         if isinstance(init, np.ndarray):

@@ -64,6 +64,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--validation-helper", choices=("on", "off"), default="off",
                         help="on: a second process rides half of each validation's rides at the same time "
                              "(validation.ValidationHelper)")
+    parser.add_argument("--speed-sampling", choices=("uniform", "arcsine"), default="uniform",
+                        help="how training rides draw their speed from the curriculum's range: uniform (the "
+                             "paper's) or arcsine (more rides near both ends; validation rides unchanged)")
     parser.add_argument("--validation-speeds", choices=("random", "spread"), default="random",
                         help="random: each validation ride draws its speed from the curriculum's range (the "
                              "paper's); spread: the rides' speeds evenly spaced over it, both ends included")
@@ -114,7 +117,7 @@ def config_from_args(args: argparse.Namespace):
                        init_actor=args.init_actor, start_part=args.start_part, critic_warmup=args.critic_warmup,
                        actor_lr=args.actor_lr, min_gap_complete=gap, compile_update=args.compile,
                        randomization=randomization, val_helper=args.validation_helper == "on",
-                       val_speeds=args.validation_speeds,
+                       val_speeds=args.validation_speeds, speed_sampling=args.speed_sampling,
                        command=_command_line(args), **extra)
 
 
@@ -160,6 +163,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--validation-gap-after-curriculum", str(args.validation_gap_after_curriculum)]
     if args.validation_helper != "off":
         parts += ["--validation-helper", args.validation_helper]
+    if args.speed_sampling != "uniform":
+        parts += ["--speed-sampling", args.speed_sampling]
     if args.validation_speeds != "random":
         parts += ["--validation-speeds", args.validation_speeds]
     if args.checkpoint_every != 25_000:

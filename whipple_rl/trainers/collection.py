@@ -135,6 +135,9 @@ class Collection:
         self.collector = None
         self.env = None
         factory = cfg.env_factory or default_env_factory
+        env_kwargs = dict(cfg.env_kwargs)
+        if cfg.speed_sampling != "uniform":   # the training rides only (the validation env draws uniformly)
+            env_kwargs["speed_sampling"] = cfg.speed_sampling
         common = dict(frames_per_batch=p.frames_per_batch, total_frames=-1,
                       init_random_frames=random_frames or None)
         if self.mode == "multiasync":
@@ -143,7 +146,7 @@ class Collection:
             from .sync import SharedCurriculum
 
             self.shared = SharedCurriculum(out / ".curriculum.shm", create=True)
-            fns = [functools.partial(worker_env, factory, cfg.settings, seed_base + i, cfg.env_kwargs,
+            fns = [functools.partial(worker_env, factory, cfg.settings, seed_base + i, env_kwargs,
                                      self.shared, cfg.for_part, cfg.lerp, cfg.randomization)
                    for i in range(p.workers)]
             from torchrl.weight_update import SharedMemWeightSyncScheme
@@ -156,7 +159,7 @@ class Collection:
         from torchrl.collectors import Collector
         from torchrl.envs import ParallelEnv
 
-        fns = [functools.partial(worker_env, factory, cfg.settings, seed_base + i, cfg.env_kwargs,
+        fns = [functools.partial(worker_env, factory, cfg.settings, seed_base + i, env_kwargs,
                                  randomization=cfg.randomization) for i in range(p.workers)]
         self.env = fns[0]() if p.workers == 1 else ParallelEnv(p.workers, fns, mp_start_method="spawn")
         if self.overlap:  # the collector thread gets its own copy of the actor

@@ -44,11 +44,15 @@ class StandinEnv(EnvBase):
     """Stand-in bicycle env (see module docstring). dt = 0.05 s per step."""
 
     def __init__(self, n_obs: int = 16, max_steps: int = 1200, seed: int | None = None,
-                 eta_y: float = 3.5, nan_after: int | None = None) -> None:
-        """nan_after: rewards become NaN after this many steps of this instance (tests)."""
+                 eta_y: float = 3.5, nan_after: int | None = None, speed_sampling: str = "uniform") -> None:
+        """nan_after: rewards become NaN after this many steps of this instance (tests);
+        speed_sampling: "uniform" or "arcsine", as ``WhippleBicycleEnv``'s."""
         super().__init__(batch_size=torch.Size([]))
         self.n_obs, self.max_steps, self.eta_y, self.dt = int(n_obs), int(max_steps), float(eta_y), 0.05
         self.nan_after = nan_after
+        if speed_sampling not in ("uniform", "arcsine"):
+            raise ValueError(f"speed_sampling must be 'uniform' or 'arcsine', got {speed_sampling!r}")
+        self.speed_sampling = speed_sampling
         self.observation_spec = Composite(
             observation=Unbounded(shape=(self.n_obs,), dtype=torch.float32),
             t0=Unbounded(shape=(1,), dtype=torch.float32))
@@ -79,7 +83,9 @@ class StandinEnv(EnvBase):
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         r = self.ranges
-        self._v = float(self._rng.uniform(*r.speed))
+        a, b = r.speed
+        self._v = float(a + (b - a) * self._rng.beta(0.5, 0.5) if self.speed_sampling == "arcsine"
+                        else self._rng.uniform(a, b))
         self._y = float(self._rng.uniform(-r.offset, r.offset))
         self._psi = float(self._rng.uniform(-0.05, 0.05))
         self._t = 0

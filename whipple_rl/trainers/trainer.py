@@ -28,6 +28,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from ..envs.env import SPEED_SAMPLING
 from . import checkpoint as ckpt
 from .augment import mirror_transitions
 from .agent import STEER_LIMIT, build_sac, deterministic_actor, observation_scale, sac_update
@@ -78,6 +79,9 @@ class TrainConfig:
     # environment
     env_factory: Callable[..., Any] | None = None   # (settings, seed=..., **env_kwargs) -> EnvBase
     env_kwargs: dict = field(default_factory=dict)
+    speed_sampling: str = "uniform"    # how the training rides draw their speed (WhippleBicycleEnv's
+                                       # speed_sampling: "uniform", the paper's, or "arcsine", more of
+                                       # both ends); validation rides stay as val_speeds says
     for_part: Callable[[int], Any] | None = None
     lerp: Callable[[Any, Any, float], Any] | None = None
     export: bool = True
@@ -180,6 +184,8 @@ class Trainer:
             raise ValueError(f"start_part must be 1..4, got {cfg.start_part!r}")
         if cfg.critic_warmup < 0:
             raise ValueError(f"critic_warmup must be >= 0, got {cfg.critic_warmup!r}")
+        if cfg.speed_sampling not in SPEED_SAMPLING:
+            raise ValueError(f"speed_sampling must be one of {SPEED_SAMPLING}, got {cfg.speed_sampling!r}")
         if cfg.val_speeds not in VALIDATION_SPEEDS:
             raise ValueError(f"val_speeds must be one of {VALIDATION_SPEEDS}, got {cfg.val_speeds!r}")
         if cfg.min_gap_complete is not None and (isinstance(cfg.min_gap_complete, bool)
@@ -414,7 +420,7 @@ class Trainer:
             "start": getattr(self, "start_info", None), "critic_warmup": int(self.cfg.critic_warmup),
             "actor_lr": self.cfg.actor_lr,
             "validation_gap": int(self.cfg.min_gap), "validation_gap_after_curriculum": self.cfg.min_gap_complete,
-            "validation_speeds": self.cfg.val_speeds,
+            "validation_speeds": self.cfg.val_speeds, "speed_sampling": self.cfg.speed_sampling,
             "steps": self.steps, "updates": self.updates, "episodes": self.episodes,
             "curriculum_part": self.curriculum.part, "curriculum_complete": self.curriculum.complete,
             "steps_to_curriculum_end": self.curriculum.state.steps_to_end,
