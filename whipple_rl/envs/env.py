@@ -69,6 +69,14 @@ def _check_max_steps(max_episode_steps):
 SPEED_SAMPLING = ("uniform", "arcsine")
 
 
+def draw_speed(rng: np.random.Generator, interval, sampling: str = "uniform") -> float:
+    """One speed (m/s) drawn from ``interval`` = (a, b) the ``SPEED_SAMPLING`` way ``sampling`` names."""
+    a, b = (float(v) for v in interval)
+    if sampling == "arcsine":
+        return a + (b - a) * float(rng.beta(0.5, 0.5))
+    return float(rng.uniform(a, b))
+
+
 def _check_speed(speed):
     if speed is None:
         return None
@@ -271,12 +279,7 @@ class WhippleBicycleEnv(EnvBase):
         from ..paths import random_path
 
         rng, r = self._rng, self.ranges
-        if self._speed_option is not None:
-            speed = self._speed_option
-        elif self.speed_sampling == "arcsine":
-            speed = r.speed[0] + (r.speed[1] - r.speed[0]) * float(rng.beta(0.5, 0.5))
-        else:
-            speed = float(rng.uniform(*r.speed))
+        speed = self._speed_option if self._speed_option is not None else draw_speed(rng, r.speed, self.speed_sampling)
         path = self._path_option
         init = self._initial_state
         if isinstance(init, np.ndarray):

@@ -17,6 +17,8 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from whipple_rl.envs.env import SPEED_SAMPLING, draw_speed
+
 STEER_LIMIT = math.radians(70.0)
 
 
@@ -50,8 +52,8 @@ class StandinEnv(EnvBase):
         super().__init__(batch_size=torch.Size([]))
         self.n_obs, self.max_steps, self.eta_y, self.dt = int(n_obs), int(max_steps), float(eta_y), 0.05
         self.nan_after = nan_after
-        if speed_sampling not in ("uniform", "arcsine"):
-            raise ValueError(f"speed_sampling must be 'uniform' or 'arcsine', got {speed_sampling!r}")
+        if speed_sampling not in SPEED_SAMPLING:
+            raise ValueError(f"speed_sampling must be one of {SPEED_SAMPLING}, got {speed_sampling!r}")
         self.speed_sampling = speed_sampling
         self.observation_spec = Composite(
             observation=Unbounded(shape=(self.n_obs,), dtype=torch.float32),
@@ -83,9 +85,7 @@ class StandinEnv(EnvBase):
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         r = self.ranges
-        a, b = r.speed
-        self._v = float(a + (b - a) * self._rng.beta(0.5, 0.5) if self.speed_sampling == "arcsine"
-                        else self._rng.uniform(a, b))
+        self._v = draw_speed(self._rng, r.speed, self.speed_sampling)
         self._y = float(self._rng.uniform(-r.offset, r.offset))
         self._psi = float(self._rng.uniform(-0.05, 0.05))
         self._t = 0
