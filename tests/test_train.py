@@ -253,6 +253,43 @@ def test_speed_sampling_reaches_the_training_env_only(tmp_path):
         train(standin_config(tmp_path / "c", total_steps=10, export=False, speed_sampling="ends"))
 
 
+def test_actor_average_is_what_the_run_judges_and_ships(tmp_path):
+    """actor_average: validations, deployed.pt and the checkpoint hold the moving average of the
+    actor's weights, not the latest actor; the average resumes; a decay outside (0, 1) is refused."""
+    from whipple_rl.cli import main
+
+    seen = {}
+
+    def look(tr):
+        seen["trainer"] = tr
+
+    res = train(standin_config(tmp_path / "a", total_steps=1000, export=False, actor_average=0.9,
+                               min_gap=10**9), callbacks=[look])
+    tr = seen["trainer"]
+    assert res.status == "done" and res.summary["actor_average"] == 0.9
+    latest = {k: v.clone() for k, v in tr.sac.actor_net.state_dict().items()}
+    average = tr.judged_actor().state_dict()
+    assert tr.judged_actor() is not tr.sac.actor_net
+    assert int(tr.actor_average.n_averaged) == res.summary["updates"] > 0
+    moved = [k for k in latest if latest[k].is_floating_point() and not torch.equal(latest[k], average[k])]
+    assert moved  # the average lags the latest actor
+    deployed = torch.load(tmp_path / "a" / "deployed.pt", weights_only=False)
+    assert all(torch.equal(deployed["net_state"][k], average[k]) for k in average)
+    ck = load_checkpoint(tmp_path / "a")
+    assert int(ck["actor_average"]["n_averaged"]) == res.summary["updates"]
+    res2 = train(standin_config(tmp_path / "a", total_steps=1200, export=False, actor_average=0.9, resume=True,
+                                min_gap=10**9), callbacks=[look])
+    assert int(seen["trainer"].actor_average.n_averaged) == res2.summary["updates"] > res.summary["updates"]
+    plain = train(standin_config(tmp_path / "b", total_steps=300, export=False), callbacks=[look])
+    assert plain.summary["actor_average"] is None and seen["trainer"].judged_actor() is seen["trainer"].sac.actor_net
+    for bad in (1.0, 0.0, -0.5, True):
+        with pytest.raises(ValueError, match="actor_average"):
+            train(standin_config(tmp_path / f"bad{bad}", total_steps=10, export=False, actor_average=bad))
+    assert main(["train", "--standin-env", "--total-steps", "100", "--out", str(tmp_path / "c"), "--workers", "1",
+                 "--no-progress", "--actor-average", "0.99"]) == 0
+    assert "--actor-average 0.99" in json.loads((tmp_path / "c" / "summary.json").read_text())["command"]
+
+
 def test_ctrl_c_writes_checkpoint_and_exits_0(tmp_path):
     def interrupt(tr):
         if tr.steps >= 600:

@@ -70,6 +70,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--validation-speeds", choices=("random", "spread"), default="random",
                         help="random: each validation ride draws its speed from the curriculum's range (the "
                              "paper's); spread: the rides' speeds evenly spaced over it, both ends included")
+    parser.add_argument("--actor-average", type=float, default=None, metavar="DECAY",
+                        help="validate, keep and ship a moving average of the actor's weights (decay per "
+                             "update, e.g. 0.999) instead of the latest actor; training rides still use the "
+                             "latest (default: off, the paper's)")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
     parser.add_argument("--workers", type=int, default=None, help="override the preset's env workers")
     parser.add_argument("--no-progress", action="store_true",
@@ -118,7 +122,7 @@ def config_from_args(args: argparse.Namespace):
                        actor_lr=args.actor_lr, min_gap_complete=gap, compile_update=args.compile,
                        randomization=randomization, val_helper=args.validation_helper == "on",
                        val_speeds=args.validation_speeds, speed_sampling=args.speed_sampling,
-                       command=_command_line(args), **extra)
+                       actor_average=args.actor_average, command=_command_line(args), **extra)
 
 
 def _command_line(args: argparse.Namespace) -> str:
@@ -167,6 +171,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--speed-sampling", args.speed_sampling]
     if args.validation_speeds != "random":
         parts += ["--validation-speeds", args.validation_speeds]
+    if args.actor_average is not None:
+        parts += ["--actor-average", repr(args.actor_average)]
     if args.checkpoint_every != 25_000:
         parts += ["--checkpoint-every", str(args.checkpoint_every)]
     if args.workers is not None:

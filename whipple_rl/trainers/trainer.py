@@ -27,6 +27,8 @@ from typing import Any, Callable
 import numpy as np
 import torch
 from tensordict import TensorDict
+from torch import nn
+from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 
 from ..envs.env import SPEED_SAMPLING
 from . import checkpoint as ckpt
@@ -99,6 +101,10 @@ class TrainConfig:
     # how the SAC update runs (the same losses and parameter updates either way, tests/test_compiled_loss.py)
     compile_update: bool = False       # SACLoss forward under torch.compile and fused Adam (trainers.compiled_loss);
                                        # the first update compiles (profile_seconds["compile"])
+    actor_average: float | None = None  # judge and ship an exponential moving average of the actor's weights
+                                       # (decay per actor update, e.g. 0.999: about the last 1000 updates)
+                                       # instead of the latest actor; collection still uses the latest.
+                                       # None: the latest (the paper's). See Trainer.judged_actor
 
 
 @dataclass
@@ -207,6 +213,7 @@ class Trainer:
         if cfg.actor_lr is not None:  # after a restore, whose optimiser state holds the old rate
             for group in self.sac.optim_actor.param_groups:
                 group["lr"] = float(cfg.actor_lr)
+        self.actor_average = self._make_actor_average()
         self.det = deterministic_actor(self.n_obs, p.hidden, obs_scale=self.obs_scale)
         self._runs: dict[int, tuple[float, int]] = {}
         self._ep_done_rewards: list[float] = []
@@ -216,6 +223,27 @@ class Trainer:
         if cfg.val_helper and cfg.val_rides > 1:  # started here: it builds its env while the run warms up
             self._val_helper = ValidationHelper(self._factory(), cfg.settings, self._val_seed + 1,
                                                 cfg.env_kwargs, self.n_obs, p.hidden, self.obs_scale)
+
+    def _make_actor_average(self) -> AveragedModel | None:
+        """The moving average of the actor's weights (``TrainConfig.actor_average``), restored on resume."""
+        decay = self.cfg.actor_average
+        if decay is None:
+            return None
+        if isinstance(decay, bool) or not 0.0 < float(decay) < 1.0:
+            raise ValueError(f"actor_average must be None or a decay in (0, 1), e.g. 0.999, got {decay!r}")
+        average = AveragedModel(self.sac.actor_net, multi_avg_fn=get_ema_multi_avg_fn(float(decay)))
+        saved = None if self._resume_data is None else self._resume_data.get("actor_average")
+        if saved is not None:
+            average.load_state_dict(saved)
+        elif self._resume_data is not None:
+            warnings.warn("resuming a run that kept no average of the actor: the average starts from the "
+                          "current actor", RuntimeWarning, stacklevel=3)
+        return average
+
+    def judged_actor(self) -> nn.Module:
+        """The actor network that validations ride and that snapshots, ``deployed.pt`` and the export
+        hold: the moving average of the actor's weights with ``actor_average``, else the latest actor."""
+        return self.sac.actor_net if self.actor_average is None else self.actor_average.module
 
     def _load_initial_actor(self, source: str) -> dict:
         """Load the actor network of ``source`` (checkpoint.initial_actor_state) into the learner."""
@@ -322,7 +350,7 @@ class Trainer:
                           RuntimeWarning, stacklevel=2)
 
     def _net_state(self) -> dict:
-        return {k: v.detach().clone() for k, v in self.sac.actor_net.state_dict().items()}
+        return {k: v.detach().clone() for k, v in self.judged_actor().state_dict().items()}
 
     def _record(self, kind: str, steps: int, error: float | None, complete: bool) -> dict:
         return ckpt.deployed_record(self._net_state(), n_obs=self.n_obs, hidden=self.preset.hidden,
@@ -391,6 +419,7 @@ class Trainer:
             "buffer": bool(self.cfg.save_buffer),
             "start": self.start_info,
             "randomization": None if self.cfg.randomization is None else self.cfg.randomization.to_dict(),
+            "actor_average": None if self.actor_average is None else self.actor_average.state_dict(),
         }
         if self.cfg.save_buffer:
             ckpt.save_buffer_atomic(self.rb, self.out / "buffer")
@@ -418,7 +447,7 @@ class Trainer:
             "preset_fields": self.preset.to_dict(), "seed": self.cfg.seed, "command": self.cfg.command, "mirror_augment": bool(self.cfg.mirror_augment),
             "randomization": None if self.cfg.randomization is None else self.cfg.randomization.to_dict(),
             "start": getattr(self, "start_info", None), "critic_warmup": int(self.cfg.critic_warmup),
-            "actor_lr": self.cfg.actor_lr,
+            "actor_lr": self.cfg.actor_lr, "actor_average": self.cfg.actor_average,
             "validation_gap": int(self.cfg.min_gap), "validation_gap_after_curriculum": self.cfg.min_gap_complete,
             "validation_speeds": self.cfg.val_speeds, "speed_sampling": self.cfg.speed_sampling,
             "steps": self.steps, "updates": self.updates, "episodes": self.episodes,
@@ -454,7 +483,7 @@ class Trainer:
         third of the wall time of a run without it)."""
         cfg = self.cfg
         t0 = time.perf_counter()
-        self.det.net.load_state_dict(self.sac.actor_net.state_dict())
+        self.det.net.load_state_dict(self.judged_actor().state_dict())
         ranges = ride_ranges(self.curriculum.ranges(self.steps), cfg.val_rides, cfg.val_speeds)
         if self._val_helper is not None:  # half the rides here, half in the helper, at the same time
             errors = self._val_helper.validate(self.val_env, self.det, ranges, cfg.val_rides, cfg.val_ride_steps,
@@ -498,8 +527,11 @@ class Trainer:
 
         first = self._session_updates == 0
         t0 = time.perf_counter()
-        out = sac_update(self.sac, self.rb.sample(), on_nonfinite=stop,
-                         update_actor=self.updates >= self.cfg.critic_warmup, loss_fn=self.loss_fn)
+        update_actor = self.updates >= self.cfg.critic_warmup
+        out = sac_update(self.sac, self.rb.sample(), on_nonfinite=stop, update_actor=update_actor,
+                         loss_fn=self.loss_fn)
+        if self.actor_average is not None and update_actor:
+            self.actor_average.update_parameters(self.sac.actor_net)
         if first:  # with compile_update: the compilation
             self.time_first_update_s = time.perf_counter() - t0
         self.updates += 1
