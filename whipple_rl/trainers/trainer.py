@@ -198,6 +198,9 @@ class Trainer:
                                                  or int(cfg.min_gap_complete) != cfg.min_gap_complete
                                                  or cfg.min_gap_complete < 0):
             raise ValueError(f"min_gap_complete must be None or an int >= 0, got {cfg.min_gap_complete!r}")
+        if cfg.actor_average is not None and (isinstance(cfg.actor_average, bool)
+                                              or not 0.0 < float(cfg.actor_average) < 1.0):
+            raise ValueError(f"actor_average must be None or a decay in (0, 1), e.g. 0.999, got {cfg.actor_average!r}")
         if cfg.actor_lr is not None and not float(cfg.actor_lr) > 0:
             raise ValueError(f"actor_lr must be > 0, got {cfg.actor_lr!r}")
         self.start_info = {"init_actor": None, "start_part": int(cfg.start_part)}
@@ -229,8 +232,6 @@ class Trainer:
         decay = self.cfg.actor_average
         if decay is None:
             return None
-        if isinstance(decay, bool) or not 0.0 < float(decay) < 1.0:
-            raise ValueError(f"actor_average must be None or a decay in (0, 1), e.g. 0.999, got {decay!r}")
         average = AveragedModel(self.sac.actor_net, multi_avg_fn=get_ema_multi_avg_fn(float(decay)))
         saved = None if self._resume_data is None else self._resume_data.get("actor_average")
         if saved is not None:
