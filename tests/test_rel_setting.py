@@ -60,18 +60,19 @@ def rides():
     copy = Path.from_elements(ELEMENTS, start=moved(path.start), heading=path.start_heading + ANGLE)
     q0, q1 = initial_state(path), initial_state(copy, wheels=(2.0, 0.4))
     np.testing.assert_allclose(q1[:2], moved(q0[:2]))
-    return {s: (lqr_ride(s, path, q0), lqr_ride(s, copy, q1)) for s in ("rel", "prop")}
+    return {s: (lqr_ride(s, path, q0), lqr_ride(s, copy, q1)) for s in ("rel", "prop", "relcurv")}
 
 
-def test_rel_mirror_signs_hold_on_the_mirrored_ride(rides):
+@pytest.mark.parametrize("settings", ["rel", "relcurv"])
+def test_rel_mirror_signs_hold_on_the_mirrored_ride(rides, settings):
     """The mirror image (y -> -y) of the ride is the ride of the mirrored path from the mirrored state,
-    and its rel observations are ``obs * mirror_signs("rel")``."""
+    and its rel (relcurv) observations are ``obs * mirror_signs(settings)``."""
     mirrored = [Arc(-e.radius, e.angle) if isinstance(e, Arc) else LaneChange(e.length, -e.width)
                 if isinstance(e, LaneChange) else e for e in ELEMENTS]
     q0 = initial_state(Path.from_elements(ELEMENTS)) * np.array([1, -1, -1, -1, -1, 1, 1, -1, -1, 1])
-    obs_mirror, t0_mirror = lqr_ride("rel", Path.from_elements(mirrored), q0)
-    (obs, t0), _ = rides["rel"]
-    np.testing.assert_allclose(obs_mirror, obs * np.array(mirror_signs("rel")), rtol=0, atol=1e-5)
+    obs_mirror, t0_mirror = lqr_ride(settings, Path.from_elements(mirrored), q0)
+    (obs, t0), _ = rides[settings]
+    np.testing.assert_allclose(obs_mirror, obs * np.array(mirror_signs(settings)), rtol=0, atol=1e-5)
     np.testing.assert_allclose(t0_mirror, t0, rtol=0, atol=1e-3)
 
 
@@ -81,6 +82,37 @@ def test_rel_ride_is_the_same_on_a_moved_and_turned_copy(rides):
     assert t0.max() > 0.1 and np.abs(obs[:, 5:7]).max(0).min() > 0.01   # the ride is not trivial
     np.testing.assert_allclose(obs_m, obs, rtol=0, atol=1e-5)
     np.testing.assert_allclose(t0_m, t0, rtol=0, atol=1e-3)
+
+
+def test_relcurv_ride_is_the_same_on_a_moved_and_turned_copy(rides):
+    """relcurv is rel plus the curvature at the five preview points: the same ride (the LQR does not read
+    the curvature), the same first 12 entries, and curvature entries that a move and turn keep."""
+    (obs, t0), (obs_m, t0_m) = rides["relcurv"]
+    (rel_obs, rel_t0), _ = rides["rel"]
+    assert obs.shape == (STEPS + 1, 17)
+    np.testing.assert_allclose(obs[:, :12], rel_obs, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(t0, rel_t0, rtol=0, atol=1e-9)
+    kappa = obs[:, 12:]
+    assert kappa.max() == pytest.approx(1 / 12.0, abs=1e-6) and kappa.min() < -0.05   # both arcs seen ahead
+    np.testing.assert_allclose(obs_m, obs, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(t0_m, t0, rtol=0, atol=1e-3)
+
+
+def test_relcurv_curvature_entries():
+    """kappa_Pi is the path's curvature at arc length s0 + i * v * 0.4 s (s0: the point nearest P)."""
+    path = Path.from_elements(ELEMENTS)   # Line(6), Arc(12 m, left), lane change from 15.6 m, ...
+    q0 = minimal_state(speed=SPEED, x_P=path.start[0], y_P=path.start[1], yaw=path.start_heading)
+    env = make_env("relcurv", path=path, initial_state=q0)
+    td = env.reset()
+    ds = SPEED * 0.4   # 1.8 m: the points at 0, 1.8, 3.6, 5.4 m lie on the line, 7.2 m on the arc
+    np.testing.assert_allclose(td["kappa_P"].numpy(), [0, 0, 0, 0, 1 / 12.0], atol=1e-6)
+    torch.testing.assert_close(td["observation"][12:], td["kappa_P"])
+    for _ in range(20):   # 1 s on: the preview points move with P
+        td = env.step(td.set("action", torch.zeros(1)))["next"]
+    s0 = td["path_s"].item()
+    expected = path.curvature(s0 + ds * np.arange(5) * td["speed"].item() / SPEED)
+    np.testing.assert_allclose(td["kappa_P"].numpy(), expected, atol=1e-6)
+    env.close()
 
 
 def test_prop_observation_changes_on_the_moved_copy(rides):
@@ -138,19 +170,20 @@ def test_wrong_layout_is_a_value_error_naming_both():
         ride(load_lqr("rel"), "benchmark", 4.0, duration=1.0, settings="prop")
 
 
-def test_gym_adapter_with_rel():
+@pytest.mark.parametrize("settings, n_obs", [("rel", 12), ("relcurv", 17)])
+def test_gym_adapter_with_rel(settings, n_obs):
     import gymnasium
     from gymnasium.utils.env_checker import check_env
 
     import whipple_rl.envs  # noqa: F401  (registers the env)
     from whipple_rl.envs.gym_adapter import ENV_ID
 
-    env = gymnasium.make(ENV_ID, settings="rel")
-    assert env.observation_space.shape == (12,)
+    env = gymnasium.make(ENV_ID, settings=settings)
+    assert env.observation_space.shape == (n_obs,)
     check_env(env.unwrapped, skip_render_check=True)
     obs, _ = env.reset(seed=0)
     obs2, reward, terminated, truncated, info = env.step(np.zeros(1, dtype=np.float32))
-    assert obs.shape == obs2.shape == (12,) and obs.dtype == np.float32
+    assert obs.shape == obs2.shape == (n_obs,) and obs.dtype == np.float32
     assert 0.0 <= reward <= 1.0 and not terminated
     env.close()
 
@@ -174,6 +207,8 @@ def test_train_rel_on_the_stand_in_and_use_its_policy(tmp_path):
     assert result.settings == "rel" and result.observation.shape == (11, 12)
     with pytest.raises(ValueError, match="x_P"):
         load_policy(tmp_path, settings="prop")
+    curv = observation_scale("relcurv", 17)   # kappa_P in 1/m: a 10 m radius comes in as 1
+    assert curv[12:] == pytest.approx([10.0] * 5) and curv[:12] == scale
 
 
 def test_cli_train_accepts_rel(tmp_path):

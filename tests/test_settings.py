@@ -8,7 +8,7 @@ from whipple_rl.settings import (PAPER_SETTINGS, SETTINGS, Settings, feature_nam
 
 
 def test_table6_rows():
-    assert set(PAPER_SETTINGS) | {"rel", "relsharp"} == set(SETTINGS)
+    assert set(PAPER_SETTINGS) | {"rel", "relsharp", "relcurv"} == set(SETTINGS)
     rows = {name: (s.yaw_unit_vector, s.preview_spacing, s.distance, s.reward_shape, s.chi1, s.algorithm,
                    s.observation) for name, s in SETTINGS.items() if name in PAPER_SETTINGS}
     assert rows == {
@@ -19,12 +19,16 @@ def test_table6_rows():
         "alt4": (True, "velocity", "rear", "gaussian", 1.0, "SAC", "paper"),
         "alt5": (True, "velocity", "rear", "linear", 0.5, "SAC", "paper"),
     }
-    # each alternative (and rel) differs from prop in exactly one parameter; relsharp from rel in one
+    # each alternative (and rel) differs from prop in exactly one parameter; relsharp from rel in one,
+    # relcurv from relsharp in one
     prop = dataclasses.asdict(SETTINGS["prop"])
     rel = dataclasses.asdict(SETTINGS["rel"])
-    assert {k for k, v in dataclasses.asdict(SETTINGS["relsharp"]).items() if rel[k] != v} == {"name", "reward_shape"}
+    relsharp = dataclasses.asdict(SETTINGS["relsharp"])
+    assert {k for k, v in relsharp.items() if rel[k] != v} == {"name", "reward_shape"}
+    assert {k for k, v in dataclasses.asdict(SETTINGS["relcurv"]).items() if relsharp[k] != v} == {
+        "name", "curvature_ahead"}
     for name, s in SETTINGS.items():
-        if name == "relsharp":
+        if name in ("relsharp", "relcurv"):
             continue
         diff = {k for k, v in dataclasses.asdict(s).items() if prop[k] != v and k != "name"}
         assert len(diff) == (0 if name == "prop" else 1), (name, diff)
@@ -44,7 +48,8 @@ def test_feature_names_order_and_sizes():
                      "steer_rate", "theta_F_rate", "t_P0", "t_P1", "t_P2", "t_P3", "t_P4"]
     assert feature_names("alt1")[:3] == ["x_P", "y_P", "yaw"] and len(feature_names("alt1")) == 15
     assert {name: s.n_obs for name, s in SETTINGS.items()} == {
-        "prop": 16, "alt1": 15, "alt2": 16, "alt3": 16, "alt4": 16, "alt5": 16, "rel": 12, "relsharp": 12}
+        "prop": 16, "alt1": 15, "alt2": 16, "alt3": 16, "alt4": 16, "alt5": 16, "rel": 12, "relsharp": 12,
+        "relcurv": 17}
 
 
 def test_rel_feature_names_hold_no_global_pose():
@@ -54,6 +59,15 @@ def test_rel_feature_names_hold_no_global_pose():
     assert not {"x_P", "y_P", "yaw", "yaw_x", "yaw_y", "theta_R", "theta_F", "theta_F_rate"} & set(names)
     # a relative Settings ignores yaw_unit_vector: the layout is the same either way
     assert feature_names(Settings("r", yaw_unit_vector=False, observation="relative")) == names
+
+
+def test_relcurv_feature_names_and_mirror_signs():
+    assert feature_names("relcurv") == feature_names("rel") + [f"kappa_P{i}" for i in range(5)]
+    assert mirror_signs("relcurv") == mirror_signs("rel") + [-1.0] * 5   # a mirrored path turns the other way
+    with pytest.raises(ValueError, match="curvature_ahead needs observation 'relative'"):
+        Settings("p", curvature_ahead=True)
+    with pytest.raises(ValueError, match="curvature_ahead must be True or False"):
+        Settings("r", observation="relative", curvature_ahead="yes")
 
 
 def test_mirror_signs():

@@ -13,13 +13,15 @@ alt4     q'     v * 0.4 s    d(P, P_P0)   gaussian   1     SAC
 alt5     q'     v * 0.4 s    d(P, P_P0)   linear     0.5   SAC
 rel      (rel)  v * 0.4 s    d(P, P_P0)   linear     1     SAC
 relsharp (rel)  v * 0.4 s    d(P, P_P0)   sharp      1     SAC
+relcurv  rel+κ  v * 0.4 s    d(P, P_P0)   sharp      1     SAC
 ======== ====== ============ ============ ========== ===== =========
 
 ``rel`` (not in the paper) observes only what the task depends on: roll, steer, their rates, the
 speed, the heading error and the signed lateral offset relative to the path at P_P0, and t_P
 (``REL_NAMES``); no position, global yaw or wheel angle. ``relsharp`` is ``rel`` with the "sharp"
-reward (``whipple_rl.transforms.reward.rho_y``), which pays for centimetres near the path. The six
-rows of the paper are unchanged.
+reward (``whipple_rl.transforms.reward.rho_y``), which pays for centimetres near the path.
+``relcurv`` is ``relsharp`` that also observes the curvature ahead: the path's signed curvature at the
+five preview points (``curvature_names``). The six rows of the paper are unchanged.
 """
 from __future__ import annotations
 
@@ -52,6 +54,8 @@ class Settings:
     algorithm: RL algorithm name.
     observation: "paper" (q or q', then t_P: eq. 3) or "relative" (``REL_NAMES``, then t_P: the
         path-relative state of ``rel``; ``yaw_unit_vector`` then plays no part).
+    curvature_ahead: True (observation "relative" only) appends kappa_P0 .. kappa_Pn, the path's
+        signed curvature (1/m, > 0 turning left) at the preview points P_P0 .. P_Pn, after t_P.
     """
 
     name: str
@@ -62,10 +66,16 @@ class Settings:
     chi1: float = 1.0
     algorithm: str = "SAC"
     observation: str = "paper"
+    curvature_ahead: bool = False
 
     def __post_init__(self) -> None:
         if self.observation not in OBSERVATIONS:
             raise ValueError(f"observation must be one of {', '.join(OBSERVATIONS)}, got {self.observation!r}")
+        if self.curvature_ahead not in (True, False):
+            raise ValueError(f"curvature_ahead must be True or False, got {self.curvature_ahead!r}")
+        if self.curvature_ahead and self.observation != "relative":
+            raise ValueError("curvature_ahead needs observation 'relative' (the paper's state vector stays as "
+                             "published)")
         if not (self.preview_spacing == "velocity" or (
                 isinstance(self.preview_spacing, (int, float)) and not isinstance(self.preview_spacing, bool)
                 and self.preview_spacing > 0)):
@@ -85,7 +95,8 @@ class Settings:
 
     @property
     def n_obs(self) -> int:
-        """Length of the observation vector: 11 + 5 with q', 10 + 5 with q, 7 + 5 for "relative"."""
+        """Length of the observation vector: 11 + 5 with q', 10 + 5 with q, 7 + 5 for "relative"
+        (7 + 5 + 5 with ``curvature_ahead``)."""
         return len(feature_names(self))
 
 
@@ -98,6 +109,7 @@ SETTINGS: dict[str, Settings] = {
     "alt5": Settings("alt5", chi1=0.5),
     "rel": Settings("rel", observation="relative"),
     "relsharp": Settings("relsharp", observation="relative", reward_shape="sharp"),
+    "relcurv": Settings("relcurv", observation="relative", reward_shape="sharp", curvature_ahead=True),
 }
 #: the six settings of the paper's Table 6 (kept exactly as published, for reproduction)
 PAPER_SETTINGS = ("prop", "alt1", "alt2", "alt3", "alt4", "alt5")
@@ -128,22 +140,29 @@ def preview_names(n: int = N_PREVIEW) -> list[str]:
     return [f"t_P{i}" for i in range(n + 1)]
 
 
+def curvature_names(n: int = N_PREVIEW) -> list[str]:
+    """Names of the curvature-ahead entries kappa_P0 .. kappa_Pn (``Settings.curvature_ahead``)."""
+    return [f"kappa_P{i}" for i in range(n + 1)]
+
+
 def feature_names(settings: "str | Settings") -> list[str]:
     """Names of the observation entries in order: q (or q', the paper's order) or ``REL_NAMES``
-    (observation "relative"), then t_P."""
+    (observation "relative"), then t_P, then kappa_P with ``curvature_ahead``."""
     s = get_settings(settings)
     if s.observation == "relative":
-        return list(REL_NAMES) + preview_names()
+        return list(REL_NAMES) + preview_names() + (curvature_names() if s.curvature_ahead else [])
     return list(Q_PRIME_NAMES if s.yaw_unit_vector else Q_NAMES) + preview_names()
 
 
 #: features that change sign under the mirror image in the global x-z plane (y -> -y): lateral
 #: position, yaw (angle or its sine), roll, steer and their rates, the signed preview distances, and
-#: the heading error and lateral offset relative to the path (the mirrored path turns the other way).
+#: the heading error and lateral offset relative to the path and the path's curvature ahead (the
+#: mirrored path turns the other way).
 #: The bicycle is symmetric about its own x-z plane, so a mirrored ride with the negated steering set
 #: angle is a ride of the same bicycle (whipple_rl.evaluation.symmetry, trainers.augment).
 MIRROR_ODD_FEATURES = frozenset({"y_P", "yaw", "yaw_y", "roll", "steer", "roll_rate", "steer_rate",
-                                 "heading_error", "lateral_offset"} | set(preview_names()))
+                                 "heading_error", "lateral_offset"} | set(preview_names())
+                                | set(curvature_names()))
 #: features that the mirror image keeps: x position, cos yaw, wheel angles, the front wheel rate and speed
 MIRROR_EVEN_FEATURES = frozenset({"x_P", "yaw_x", "theta_R", "theta_F", "theta_F_rate", "speed"})
 

@@ -6,26 +6,30 @@ from typing import Optional
 from torchrl.envs import Compose, TransformedEnv
 
 from ..settings import Settings, get_settings
-from ..transforms import KeepKeys, ObservationVector, PathFollowingReward, PathPreview, YawUnitVector
+from ..transforms import (KeepKeys, ObservationVector, PathCurvaturePreview, PathFollowingReward, PathPreview,
+                          YawUnitVector)
 from ..transforms.relative import PathRelativeState
 from .env import BASE_KEYS, ETA_ROLL, ETA_Y, WhippleBicycleEnv
 
 
 def make_transforms(settings: "str | Settings" = "prop", eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL) -> Compose:
     """The transforms of ``settings``: [YawUnitVector], PathPreview, PathFollowingReward, ObservationVector;
-    for the path-relative observation (``rel``) PathRelativeState ("q_rel") instead of YawUnitVector."""
+    for the path-relative observation (``rel``) PathRelativeState ("q_rel") instead of YawUnitVector, and
+    with ``curvature_ahead`` (``relcurv``) PathCurvaturePreview ("kappa_P", after t_P)."""
     s = get_settings(settings)
     relative = s.observation == "relative"
     transforms = []
     if s.yaw_unit_vector and not relative:
         transforms.append(YawUnitVector("q", "q_prime"))
     transforms.append(PathPreview(n=4, spacing=s.preview_spacing))
+    if s.curvature_ahead:
+        transforms.append(PathCurvaturePreview(n=4, spacing=s.preview_spacing))
     if relative:
         transforms.append(PathRelativeState("q_rel"))
     transforms.append(PathFollowingReward(distance=s.distance, shape=s.reward_shape, chi1=s.chi1,
                                           eta_y=eta_y, eta_roll=eta_roll))
     state = "q_rel" if relative else "q_prime" if s.yaw_unit_vector else "q"
-    transforms.append(ObservationVector([state, "t_P"], "observation"))
+    transforms.append(ObservationVector([state, "t_P"] + (["kappa_P"] if s.curvature_ahead else []), "observation"))
     return Compose(*transforms)
 
 
@@ -37,14 +41,14 @@ TRAINING_KEYS = ("observation", "t0", "ride_step", "window_step", "window_end", 
 
 def make_env(settings: "str | Settings" = "prop", seed: Optional[int] = None, path=None,
              speed: Optional[float] = None, keys=None, **overrides) -> TransformedEnv:
-    """The Whipple bicycle env with the transforms of ``settings`` ("prop", "alt1" .. "alt5", "rel").
+    """The Whipple bicycle env with the transforms of ``settings`` (``whipple_rl.settings.SETTINGS``).
 
     ``keys``: None keeps every key (docs/environment.md); a sequence (e.g. ``TRAINING_KEYS``) keeps
     only those (and reward and the done flags), which makes ParallelEnv and collector copies cheaper.
     ``path``, ``speed`` and ``overrides`` (initial_state, max_episode_steps, ranges, params, config,
     eta_y, eta_roll, n_max, n_min, device) go to ``WhippleBicycleEnv``. ``env.settings`` is the Settings.
     The result's "observation" is the paper's state vector (16 values, 15 for alt1), or for "rel" the
-    path-relative state (12 values, ``whipple_rl.settings.feature_names``).
+    path-relative state (12 values, 17 for "relcurv", ``whipple_rl.settings.feature_names``).
     """
     s = get_settings(settings)
     base_keys = None

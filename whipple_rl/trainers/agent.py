@@ -12,6 +12,7 @@ from torchrl.data import Bounded
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 
+from ..settings import curvature_names
 from .presets import Preset
 
 #: steering set angle bound (rad), = whipple_rl.bicycle.STEER_SET_LIMIT
@@ -28,7 +29,8 @@ def _mlp(n_in: int, n_out: int, hidden: tuple[int, ...], layer_norm: bool = Fals
 #: that span [-pi, pi) in units of pi, the front wheel rate (5.7 .. 20 rad/s at 2 .. 7 m/s) in 10 rad/s,
 #: the speed of ``rel`` (2 .. 7 m/s) in 10 m/s
 FEATURE_DIVISORS = {"x_P": 100.0, "y_P": 100.0, "yaw": math.pi, "theta_R": math.pi, "theta_F": math.pi,
-                    "theta_F_rate": 10.0, "speed": 10.0}
+                    "theta_F_rate": 10.0, "speed": 10.0,
+                    **{name: 0.1 for name in curvature_names()}}   # 1/m: a 10 m radius -> 1
 
 
 class ObservationScale(nn.Module):
