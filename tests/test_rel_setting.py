@@ -100,9 +100,12 @@ def test_relcurv_ride_is_the_same_on_a_moved_and_turned_copy(rides):
 
 def test_relcurv_curvature_entries():
     """kappa_Pi is the path's curvature at arc length s0 + i * v * 0.4 s (s0: the point nearest P)."""
+    from torchrl.envs.utils import check_env_specs
+
     path = Path.from_elements(ELEMENTS)   # Line(6), Arc(12 m, left), lane change from 15.6 m, ...
     q0 = minimal_state(speed=SPEED, x_P=path.start[0], y_P=path.start[1], yaw=path.start_heading)
     env = make_env("relcurv", path=path, initial_state=q0)
+    check_env_specs(env)   # kappa_P and the 17-entry observation are declared as they are written
     td = env.reset()
     ds = SPEED * 0.4   # 1.8 m: the points at 0, 1.8, 3.6, 5.4 m lie on the line, 7.2 m on the arc
     np.testing.assert_allclose(td["kappa_P"].numpy(), [0, 0, 0, 0, 1 / 12.0], atol=1e-6)

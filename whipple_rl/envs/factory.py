@@ -6,8 +6,7 @@ from typing import Optional
 from torchrl.envs import Compose, TransformedEnv
 
 from ..settings import Settings, get_settings
-from ..transforms import (KeepKeys, ObservationVector, PathCurvaturePreview, PathFollowingReward, PathPreview,
-                          YawUnitVector)
+from ..transforms import KeepKeys, ObservationVector, PathFollowingReward, PathPreview, YawUnitVector
 from ..transforms.relative import PathRelativeState
 from .env import BASE_KEYS, ETA_ROLL, ETA_Y, WhippleBicycleEnv
 
@@ -15,15 +14,14 @@ from .env import BASE_KEYS, ETA_ROLL, ETA_Y, WhippleBicycleEnv
 def make_transforms(settings: "str | Settings" = "prop", eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL) -> Compose:
     """The transforms of ``settings``: [YawUnitVector], PathPreview, PathFollowingReward, ObservationVector;
     for the path-relative observation (``rel``) PathRelativeState ("q_rel") instead of YawUnitVector, and
-    with ``curvature_ahead`` (``relcurv``) PathCurvaturePreview ("kappa_P", after t_P)."""
+    with ``curvature_ahead`` (``relcurv``) PathPreview also writes the curvature ahead ("kappa_P")."""
     s = get_settings(settings)
     relative = s.observation == "relative"
     transforms = []
     if s.yaw_unit_vector and not relative:
         transforms.append(YawUnitVector("q", "q_prime"))
-    transforms.append(PathPreview(n=4, spacing=s.preview_spacing))
-    if s.curvature_ahead:
-        transforms.append(PathCurvaturePreview(n=4, spacing=s.preview_spacing))
+    curvature_key = "kappa_P" if s.curvature_ahead else None
+    transforms.append(PathPreview(n=4, spacing=s.preview_spacing, curvature_key=curvature_key))
     if relative:
         transforms.append(PathRelativeState("q_rel"))
     transforms.append(PathFollowingReward(distance=s.distance, shape=s.reward_shape, chi1=s.chi1,

@@ -7,13 +7,13 @@ also reads the env's path (``find_base_env(self).path``). Compose your own the s
 from ._common import find_base_env
 from .noise import SensorNoise
 from .observation import ObservationVector
-from .preview import PathCurvaturePreview, PathPreview, preview_spacing
+from .preview import PathPreview, preview_spacing
 from .select import KeepKeys
 from .reward import ETA_ROLL, ETA_Y, PathFollowingReward, rho_roll, rho_y
 from .relative import PathRelativeState
 from .termination import PathTermination
 from .yaw import YawUnitVector
 
-__all__ = ["YawUnitVector", "PathPreview", "PathCurvaturePreview", "PathRelativeState", "PathFollowingReward", "ObservationVector",
+__all__ = ["YawUnitVector", "PathPreview", "PathRelativeState", "PathFollowingReward", "ObservationVector",
            "PathTermination", "KeepKeys", "SensorNoise",
            "find_base_env", "preview_spacing", "rho_y", "rho_roll", "ETA_Y", "ETA_ROLL"]
