@@ -64,6 +64,10 @@ def test_rel_feature_names_hold_no_global_pose():
 def test_relcurv_feature_names_and_mirror_signs():
     assert feature_names("relcurv") == feature_names("rel") + [f"kappa_P{i}" for i in range(5)]
     assert mirror_signs("relcurv") == mirror_signs("rel") + [-1.0] * 5   # a mirrored path turns the other way
+    from whipple_rl.scenarios import sensor_std
+
+    assert [sensor_std(n) for n in feature_names("relcurv")[12:]] == [0.0] * 5   # map data, not measured
+    assert sensor_std("t_P0") > 0
     with pytest.raises(ValueError, match="curvature_ahead needs observation 'relative'"):
         Settings("p", curvature_ahead=True)
     with pytest.raises(ValueError, match="curvature_ahead must be True or False"):

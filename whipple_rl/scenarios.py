@@ -39,6 +39,7 @@ SENSOR_STD: dict[str, float] = {
     "theta_F_rate": 0.2,                # rad/s (0.07 m/s of speed with r_F = 0.35 m)
 }
 _PATTERN_STD = ((re.compile(r"^t_P\d+$"), 0.05),               # m, lateral preview offsets
+                (re.compile(r"^kappa_P\d+$"), 0.0),              # 1/m, the path's curvature: from the map
                 (re.compile(r"(offset|lateral|distance)"), 0.05),  # m
                 (re.compile(r"(heading|angle)"), 0.01),           # rad
                 (re.compile(r"rate$"), 0.02),                     # rad/s
