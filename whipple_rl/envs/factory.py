@@ -27,7 +27,7 @@ def make_transforms(settings: "str | Settings" = "prop", eta_y: float = ETA_Y, e
     transforms.append(PathFollowingReward(distance=s.distance, shape=s.reward_shape, chi1=s.chi1,
                                           eta_y=eta_y, eta_roll=eta_roll))
     state = "q_rel" if relative else "q_prime" if s.yaw_unit_vector else "q"
-    transforms.append(ObservationVector([state, "t_P"] + (["kappa_P"] if s.curvature_ahead else []), "observation"))
+    transforms.append(ObservationVector([state, "t_P"] + ([curvature_key] if curvature_key else []), "observation"))
     return Compose(*transforms)
 
 

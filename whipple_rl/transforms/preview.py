@@ -59,11 +59,11 @@ class PathPreview(Transform):
             raise RuntimeError("PathPreview works on one env's tensordict (batch size []); in a ParallelEnv "
                                "put it inside each worker's TransformedEnv")
         path = find_base_env(self).path
-        s0, speed = next_tensordict.get("path_s").item(), next_tensordict.get("speed").item()
-        t_p = self.compute(path, s0, next_tensordict.get("rear_contact").tolist(), next_tensordict.get("q")[2].item(),
-                           speed)
+        s0 = next_tensordict.get("path_s").item()
+        ds = preview_spacing(self.spacing, next_tensordict.get("speed").item(), self.preview_time)
+        t_p = _preview(path, s0, next_tensordict.get("rear_contact").tolist(), next_tensordict.get("q")[2].item(), ds,
+                       n=self.n)
         if len(self.out_keys) > 1:
-            ds = preview_spacing(self.spacing, speed, self.preview_time)
             kappa = path.curvature(s0 + ds * np.arange(self.n + 1))
             next_tensordict.set(self.out_keys[1], torch.as_tensor(kappa, dtype=FLOAT))
         return next_tensordict.set(self.out_keys[0], torch.as_tensor(t_p, dtype=FLOAT))
