@@ -8,7 +8,7 @@ from whipple_rl.settings import (PAPER_SETTINGS, SETTINGS, Settings, feature_nam
 
 
 def test_table6_rows():
-    assert set(PAPER_SETTINGS) | {"rel", "relsharp", "relcurv"} == set(SETTINGS)
+    assert set(PAPER_SETTINGS) | {"rel", "relsharp", "relcurv", "relrate"} == set(SETTINGS)
     rows = {name: (s.yaw_unit_vector, s.preview_spacing, s.distance, s.reward_shape, s.chi1, s.algorithm,
                    s.observation) for name, s in SETTINGS.items() if name in PAPER_SETTINGS}
     assert rows == {
@@ -20,15 +20,18 @@ def test_table6_rows():
         "alt5": (True, "velocity", "rear", "linear", 0.5, "SAC", "paper"),
     }
     # each alternative (and rel) differs from prop in exactly one parameter; relsharp from rel in one,
-    # relcurv from relsharp in one
+    # relcurv from relsharp in one, relrate from relcurv in one
     prop = dataclasses.asdict(SETTINGS["prop"])
     rel = dataclasses.asdict(SETTINGS["rel"])
     relsharp = dataclasses.asdict(SETTINGS["relsharp"])
     assert {k for k, v in relsharp.items() if rel[k] != v} == {"name", "reward_shape"}
     assert {k for k, v in dataclasses.asdict(SETTINGS["relcurv"]).items() if relsharp[k] != v} == {
         "name", "curvature_ahead"}
+    relcurv = dataclasses.asdict(SETTINGS["relcurv"])
+    assert {k for k, v in dataclasses.asdict(SETTINGS["relrate"]).items() if relcurv[k] != v} == {
+        "name", "roll_rate_weight"}
     for name, s in SETTINGS.items():
-        if name in ("relsharp", "relcurv"):
+        if name in ("relsharp", "relcurv", "relrate"):
             continue
         diff = {k for k, v in dataclasses.asdict(s).items() if prop[k] != v and k != "name"}
         assert len(diff) == (0 if name == "prop" else 1), (name, diff)
@@ -49,7 +52,7 @@ def test_feature_names_order_and_sizes():
     assert feature_names("alt1")[:3] == ["x_P", "y_P", "yaw"] and len(feature_names("alt1")) == 15
     assert {name: s.n_obs for name, s in SETTINGS.items()} == {
         "prop": 16, "alt1": 15, "alt2": 16, "alt3": 16, "alt4": 16, "alt5": 16, "rel": 12, "relsharp": 12,
-        "relcurv": 17}
+        "relcurv": 17, "relrate": 17}
 
 
 def test_rel_feature_names_hold_no_global_pose():
@@ -93,7 +96,8 @@ def test_unknown_settings_lists_valid_names():
 
 @pytest.mark.parametrize("kwargs", [dict(preview_spacing=-1.0), dict(preview_spacing="time"),
                                     dict(distance="middle"), dict(reward_shape="cubic"), dict(chi1=1.5),
-                                    dict(observation="global")])
+                                    dict(observation="global"), dict(roll_rate_weight=1.0),
+                                    dict(roll_rate_weight=-0.1), dict(roll_rate_weight=True)])
 def test_bad_fields(kwargs):
     with pytest.raises(ValueError, match=next(iter(kwargs)).split("_")[0]):
         Settings("x", **kwargs)

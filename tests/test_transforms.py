@@ -166,3 +166,35 @@ def test_relsharp_env_pays_the_sharp_reward():
     torch.testing.assert_close(td["next", "reward"][:, 0], expected)
     assert td["observation"].shape[-1] == 12
     env.close()
+
+
+def test_roll_rate_part_of_the_reward_by_hand():
+    """roll_rate_weight w: (1 - w) * the path reward + w * (1 - |roll rate| / 1 rad/s), clipped."""
+    damped = PathFollowingReward(shape="sharp", roll_rate_weight=0.2)
+    sharp = PathFollowingReward(shape="sharp")
+    assert damped.compute(0.1, 0.3, 0.0) == pytest.approx(0.8 * sharp.compute(0.1, 0.3) + 0.2)
+    assert damped.compute(0.1, 0.0, -0.5) == pytest.approx(0.8 * sharp.compute(0.1, 0.0) + 0.2 * 0.5)
+    assert damped.compute(0.0, 0.0, 3.0) == pytest.approx(0.8)            # clipped at the threshold
+    assert damped.compute(0.0, 0.0, 0.4) == damped.compute(0.0, 0.0, -0.4)  # even in the roll rate
+    q = torch.zeros(3, 10)
+    q[:, 7] = torch.tensor([0.0, 0.25, -2.0])   # the roll rate, rad/s
+    q[:, 3] = 0.4                               # the roll angle plays no part (chi1 = 1)
+    td = TensorDict({"t0_rear": torch.full((3, 1), 0.05), "q": q}, batch_size=[3])
+    expected = [damped.compute(0.05, 0.4, float(r)) for r in q[:, 7]]
+    torch.testing.assert_close(damped(td)["reward"][:, 0], torch.tensor(expected, dtype=torch.float32))
+    assert expected[0] > expected[1] > expected[2]
+    for bad in (-0.1, 1.0):
+        with pytest.raises(ValueError, match="roll_rate_weight"):
+            PathFollowingReward(roll_rate_weight=bad)
+
+
+def test_relrate_env_pays_the_roll_rate_part():
+    env = make_env("relrate", seed=0)
+    td = env.rollout(5)
+    t0, rate = td["next", "t0"][:, 0], td["next", "q"][:, 7]
+    expected = torch.tensor([0.8 * rho_y(float(a), "sharp") + 0.2 * rho_roll(float(r), 1.0)
+                             for a, r in zip(t0, rate)], dtype=torch.float32)
+    torch.testing.assert_close(td["next", "reward"][:, 0], expected)
+    assert rate.abs().max() > 0   # the rides roll, so the part is tested
+    assert td["observation"].shape[-1] == 17
+    env.close()

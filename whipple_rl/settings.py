@@ -14,6 +14,7 @@ alt5     q'     v * 0.4 s    d(P, P_P0)   linear     0.5   SAC
 rel      (rel)  v * 0.4 s    d(P, P_P0)   linear     1     SAC
 relsharp (rel)  v * 0.4 s    d(P, P_P0)   sharp      1     SAC
 relcurv  rel+κ  v * 0.4 s    d(P, P_P0)   sharp      1     SAC
+relrate  rel+κ  v * 0.4 s    d(P, P_P0)   sharp      1     SAC  (+ roll-rate part, weight 0.2)
 ======== ====== ============ ============ ========== ===== =========
 
 ``rel`` (not in the paper) observes only what the task depends on: roll, steer, their rates, the
@@ -21,7 +22,10 @@ speed, the heading error and the signed lateral offset relative to the path at P
 (``REL_NAMES``); no position, global yaw or wheel angle. ``relsharp`` is ``rel`` with the "sharp"
 reward (``whipple_rl.transforms.reward.rho_y``), which pays for centimetres near the path.
 ``relcurv`` is ``relsharp`` that also observes the curvature ahead: the path's signed curvature at the
-five preview points (``curvature_names``). The six rows of the paper are unchanged.
+five preview points (``curvature_names``). ``relrate`` is ``relcurv`` whose reward also pays for a
+small roll rate (``roll_rate_weight``; the paper's discussion suggests a roll-rate part in place of
+the roll part of eq. 7): an undamped lean oscillation costs reward before it moves the bicycle off
+the path. The six rows of the paper are unchanged.
 """
 from __future__ import annotations
 
@@ -56,6 +60,10 @@ class Settings:
         path-relative state of ``rel``; ``yaw_unit_vector`` then plays no part).
     curvature_ahead: True (observation "relative" only) appends kappa_P0 .. kappa_Pn, the path's
         signed curvature (1/m, > 0 turning left) at the preview points P_P0 .. P_Pn, after t_P.
+    roll_rate_weight: weight w in [0, 1) of the roll-rate part (not in the paper): the reward is
+        (1 - w) (chi1 rho_y + chi2 rho_roll) + w rho_roll_rate, rho_roll_rate = (eta - |roll rate|) / eta
+        clipped to [0, 1], eta = ``whipple_rl.transforms.reward.ETA_ROLL_RATE`` (1 rad/s); 0 (the
+        paper's reward) by default.
     """
 
     name: str
@@ -67,6 +75,7 @@ class Settings:
     algorithm: str = "SAC"
     observation: str = "paper"
     curvature_ahead: bool = False
+    roll_rate_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if self.observation not in OBSERVATIONS:
@@ -87,6 +96,8 @@ class Settings:
             raise ValueError(f"reward_shape must be one of {', '.join(REWARD_SHAPES)}, got {self.reward_shape!r}")
         if not 0.0 <= float(self.chi1) <= 1.0:
             raise ValueError(f"chi1 must be in [0, 1], got {self.chi1!r}")
+        if isinstance(self.roll_rate_weight, bool) or not 0.0 <= float(self.roll_rate_weight) < 1.0:
+            raise ValueError(f"roll_rate_weight must be a number in [0, 1), got {self.roll_rate_weight!r}")
 
     @property
     def chi2(self) -> float:
@@ -110,6 +121,8 @@ SETTINGS: dict[str, Settings] = {
     "rel": Settings("rel", observation="relative"),
     "relsharp": Settings("relsharp", observation="relative", reward_shape="sharp"),
     "relcurv": Settings("relcurv", observation="relative", reward_shape="sharp", curvature_ahead=True),
+    "relrate": Settings("relrate", observation="relative", reward_shape="sharp", curvature_ahead=True,
+                        roll_rate_weight=0.2),
 }
 #: the six settings of the paper's Table 6 (kept exactly as published, for reproduction)
 PAPER_SETTINGS = ("prop", "alt1", "alt2", "alt3", "alt4", "alt5")

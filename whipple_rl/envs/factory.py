@@ -25,7 +25,7 @@ def make_transforms(settings: "str | Settings" = "prop", eta_y: float = ETA_Y, e
     if relative:
         transforms.append(PathRelativeState("q_rel"))
     transforms.append(PathFollowingReward(distance=s.distance, shape=s.reward_shape, chi1=s.chi1,
-                                          eta_y=eta_y, eta_roll=eta_roll))
+                                          eta_y=eta_y, eta_roll=eta_roll, roll_rate_weight=s.roll_rate_weight))
     state = "q_rel" if relative else "q_prime" if s.yaw_unit_vector else "q"
     transforms.append(ObservationVector([state, "t_P"] + ([curvature_key] if curvature_key else []), "observation"))
     return Compose(*transforms)

@@ -9,11 +9,11 @@ from .noise import SensorNoise
 from .observation import ObservationVector
 from .preview import PathPreview, preview_spacing
 from .select import KeepKeys
-from .reward import ETA_ROLL, ETA_Y, PathFollowingReward, rho_roll, rho_y
+from .reward import ETA_ROLL, ETA_ROLL_RATE, ETA_Y, PathFollowingReward, rho_roll, rho_y
 from .relative import PathRelativeState
 from .termination import PathTermination
 from .yaw import YawUnitVector
 
 __all__ = ["YawUnitVector", "PathPreview", "PathRelativeState", "PathFollowingReward", "ObservationVector",
            "PathTermination", "KeepKeys", "SensorNoise",
-           "find_base_env", "preview_spacing", "rho_y", "rho_roll", "ETA_Y", "ETA_ROLL"]
+           "find_base_env", "preview_spacing", "rho_y", "rho_roll", "ETA_Y", "ETA_ROLL", "ETA_ROLL_RATE"]

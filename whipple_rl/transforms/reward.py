@@ -1,4 +1,5 @@
-"""The path-following reward rho = chi1 rho_y + (1 - chi1) rho_roll (paper eqs. 4-7)."""
+"""The path-following reward rho = chi1 rho_y + (1 - chi1) rho_roll (paper eqs. 4-7), optionally mixed
+with a roll-rate part (not in the paper; its discussion suggests one)."""
 from __future__ import annotations
 
 import math
@@ -12,6 +13,7 @@ from ._common import FLOAT, unbounded
 
 ETA_Y = 3.5                 # distance threshold eta_y, m
 ETA_ROLL = math.pi / 4.0    # roll threshold eta_roll (45 deg), rad
+ETA_ROLL_RATE = 1.0         # roll-rate threshold of the roll-rate part, rad/s (it ends no ride)
 SHARP_WIDTH = 0.2           # decay length of the "sharp" shape's exponential part, m (= the
                             # validation's success threshold of 0.2 m mean distance)
 
@@ -34,7 +36,8 @@ def rho_y(t0, shape: str = "linear", eta_y: float = ETA_Y):
 
 
 def rho_roll(roll, eta_roll: float = ETA_ROLL):
-    """Roll part of the reward (eq. 7): (eta_roll - |roll|)/eta_roll clipped to [0, 1]."""
+    """Roll part of the reward (eq. 7): (eta_roll - |roll|)/eta_roll clipped to [0, 1]; with the roll
+    rate (rad/s) and ETA_ROLL_RATE, the roll-rate part."""
     if torch.is_tensor(roll):
         return ((eta_roll - roll.abs()) / eta_roll).clamp(0.0, 1.0)
     return min(1.0, max(0.0, (eta_roll - abs(roll)) / eta_roll))
@@ -42,23 +45,26 @@ def rho_roll(roll, eta_roll: float = ETA_ROLL):
 
 class PathFollowingReward(Transform):
     """Writes ``reward`` (1,) = chi1 rho_y(t0) + (1 - chi1) rho_roll(roll) and ``t0`` (1,), the distance
-    used (``t0_rear`` = d(P, P_P0) for distance="rear", ``t0_front`` = d(Q, P_Q0) for "front").
+    used (``t0_rear`` = d(P, P_P0) for distance="rear", ``t0_front`` = d(Q, P_Q0) for "front"). With
+    ``roll_rate_weight`` w > 0 it is (1 - w) times that plus w rho_roll(roll rate, eta_roll_rate).
 
-    Reads ``t0_rear``/``t0_front`` and ``q`` (roll = q[3]) from the step output; pure torch, so it also
+    Reads ``t0_rear``/``t0_front`` and ``q`` (roll q[3], roll rate q[7]) from the step output; pure torch, so it also
     recomputes rewards on stored (batched) data via ``forward``. The clipping to [0, 1] only matters
     for the front distance, which may exceed eta_y before the rear distance terminates the ride.
     """
 
     def __init__(self, distance: str = "rear", shape: str = "linear", chi1: float = 1.0,
-                 eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL, roll_index: int = 3):
+                 eta_y: float = ETA_Y, eta_roll: float = ETA_ROLL, roll_index: int = 3,
+                 roll_rate_weight: float = 0.0, eta_roll_rate: float = ETA_ROLL_RATE, roll_rate_index: int = 7):
         if distance not in ("rear", "front"):
             raise ValueError(f"distance must be 'rear' or 'front', got {distance!r}")
         if shape not in REWARD_SHAPES:
             raise ValueError(f"shape must be one of {', '.join(REWARD_SHAPES)}, got {shape!r}")
         if not 0.0 <= float(chi1) <= 1.0:
             raise ValueError(f"chi1 must be in [0, 1], got {chi1!r}")
-        if not (eta_y > 0 and eta_roll > 0):
-            raise ValueError(f"eta_y and eta_roll must be > 0, got {eta_y!r}, {eta_roll!r}")
+        if not (eta_y > 0 and eta_roll > 0 and eta_roll_rate > 0 and 0.0 <= float(roll_rate_weight) < 1.0):
+            raise ValueError(f"eta_y, eta_roll, eta_roll_rate must be > 0 and roll_rate_weight in [0, 1), got "
+                             f"{eta_y!r}, {eta_roll!r}, {eta_roll_rate!r}, {roll_rate_weight!r}")
         self.distance_key = "t0_rear" if distance == "rear" else "t0_front"
         super().__init__(in_keys=[self.distance_key, "q"], out_keys=["reward", "t0"])
         self.distance = distance
@@ -67,18 +73,23 @@ class PathFollowingReward(Transform):
         self.eta_y = float(eta_y)
         self.eta_roll = float(eta_roll)
         self.roll_index = int(roll_index)
+        self.roll_rate_weight, self.eta_roll_rate = float(roll_rate_weight), float(eta_roll_rate)
+        self.roll_rate_index = int(roll_rate_index)
 
-    def compute(self, t0, roll):
-        """The reward for distance t0 (m) and roll angle (rad), floats or tensors."""
+    def compute(self, t0, roll, roll_rate=0.0):
+        """The reward for distance t0 (m), roll angle (rad) and roll rate (rad/s), floats or tensors."""
         r = rho_y(t0, self.shape, self.eta_y)
         if self.chi1 < 1.0:
             r = self.chi1 * r + (1.0 - self.chi1) * rho_roll(roll, self.eta_roll)
+        if self.roll_rate_weight > 0.0:
+            r = (1.0 - self.roll_rate_weight) * r + self.roll_rate_weight * rho_roll(roll_rate, self.eta_roll_rate)
         return r
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         t0 = next_tensordict.get(self.distance_key)
-        roll = next_tensordict.get("q")[..., self.roll_index:self.roll_index + 1]
-        next_tensordict.set("reward", self.compute(t0, roll).to(FLOAT))
+        q = next_tensordict.get("q")
+        roll, rate = q[..., self.roll_index:self.roll_index + 1], q[..., self.roll_rate_index:self.roll_rate_index + 1]
+        next_tensordict.set("reward", self.compute(t0, roll, rate).to(FLOAT))
         return next_tensordict.set("t0", t0)
 
     forward = _call
