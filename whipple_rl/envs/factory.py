@@ -46,7 +46,7 @@ def make_env(settings: "str | Settings" = "prop", seed: Optional[int] = None, pa
     ``path``, ``speed`` and ``overrides`` (initial_state, max_episode_steps, ranges, params, config,
     eta_y, eta_roll, n_max, n_min, device) go to ``WhippleBicycleEnv``. ``env.settings`` is the Settings.
     The result's "observation" is the paper's state vector (16 values, 15 for alt1), or for "rel" the
-    path-relative state (12 values, 17 for "relcurv", ``whipple_rl.settings.feature_names``).
+    path-relative state (12 values, 17 for "relcurv" and "relrate", ``whipple_rl.settings.feature_names``).
     """
     s = get_settings(settings)
     base_keys = None

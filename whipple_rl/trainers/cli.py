@@ -8,7 +8,8 @@ import sys
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from .presets import PRESETS
 
-    parser.add_argument("--settings", default="prop", help="settings name (prop, alt1 .. alt5, rel, relsharp, relcurv)")
+    parser.add_argument("--settings", default="prop",
+                        help="settings name (prop, alt1 .. alt5, rel, relsharp, relcurv, relrate)")
     parser.add_argument("--seed", type=int, default=0, help="random seed")
     parser.add_argument("--total-steps", type=int, required=True,
                         help="learning steps (environment steps over all workers) to reach")
