@@ -264,10 +264,10 @@ def test_learning_json_from_a_fake_run_folder(tmp_path, monkeypatch):
     monkeypatch.setattr(lb, "evaluate_policy", fake_evaluate)
     monkeypatch.setattr("whipple_rl.evaluation.sweeps.sweep", fake_sweep)
     evaluation = cli.evaluate_seed(run, 0, plan, keep_validated=True, workers=1)
-    # the snapshot at step 12 000 fails the screen at 7 m/s; the one at 18 000 passes it and the whole plan
+    # the snapshot at step 12 000 fails the screen at 2 and 7 m/s; the one at 18 000 passes it and the whole plan
     assert evaluation["first_meeting"] == {"source": "validated", "step": 18_000,
                                            "file": str(run / "validated" / "step-000018000.pt")}
-    assert ("step-000012000.pt", (7.0,), ("benchmark",)) in ridden
+    assert ("step-000012000.pt", (2.0, 7.0), ("benchmark",)) in ridden
     assert ("step-000018000.pt", (2.0, 7.0), ("benchmark", "random")) in ridden
     rec = lb.run_record(run, evaluation, plan, {"steps": 20_000})
     assert rec["curriculum_end"] == {"steps": 12_000, "minutes": pytest.approx(12_000 * 600.0 / 20_000 / 60),

@@ -41,8 +41,8 @@ RANDOM_SEED = 0
 #: ``--quick``: three speeds, one random ride each (a check that everything runs, not a result)
 QUICK_SPEEDS = (2.0, 4.5, 7.0)
 QUICK_RANDOM_RIDES = 1
-#: validated snapshots are first screened on the benchmark path at the plan's highest speed (where
-#: the mean distance is largest for the agents seen so far), this many per sweep
+#: validated snapshots are first screened on the benchmark path at the plan's lowest and highest
+#: speeds (where the agents seen so far fall or ride furthest from the path), this many per sweep
 SCREEN_CHUNK = 8
 #: file names of the trainer's validated snapshots (``train --keep-validated``)
 VALIDATED_DIR = "validated"
@@ -220,29 +220,29 @@ def first_meeting_snapshot(snapshots: Sequence[tuple[int, Path]], plan: Evaluati
     """The first snapshot (by step) that meets the paper on ``plan``, or None.
 
     Cheap rejections first: snapshots are screened in chunks of ``SCREEN_CHUNK`` on the benchmark
-    path at the plan's highest speed; those that pass are ridden on the whole plan in step order
+    path at the plan's lowest and highest speeds; those that pass are ridden on the whole plan in step order
     until one meets the paper. ``cache``: file name -> earlier result (``{"step", "screen",
     "verdict"}``), filled in place and handed to ``on_result`` after each decision, so an
     interrupted search goes on where it stopped. Returns ``{"step", "file", "verdict", "T_benchmark",
     "T_random"}`` of the agent found.
     """
     cache = {} if cache is None else cache
-    top = max(float(v) for v in plan.speeds)
+    ends = sorted({min(float(v) for v in plan.speeds), max(float(v) for v in plan.speeds)})
     todo = list(snapshots)
     for start in range(0, len(todo), SCREEN_CHUNK):
         chunk = todo[start:start + SCREEN_CHUNK]
         unscreened = [(s, f) for s, f in chunk if f.name not in cache]
         if unscreened:
             say(f"  screening snapshots {start + 1}-{start + len(chunk)} of {len(todo)} "
-                f"(benchmark path at {top:g} m/s)")
+                f"(benchmark path at {' and '.join(f'{v:g}' for v in ends)} m/s)")
             from whipple_rl.evaluation.sweeps import rows_without_results, sweep
 
             rows = rows_without_results(sweep(_as_ridden([str(f) for _, f in unscreened], plan.symmetrize),
-                                              [top], ["benchmark"],
+                                              ends, ["benchmark"],
                                               labels=[f.name for _, f in unscreened], workers=workers))
             for s, f in unscreened:
                 mine = [r for r in rows if r["policy"] == f.name]
-                v = paper_verdict(mine, speeds=[top], need_random=False)
+                v = paper_verdict(mine, speeds=ends, need_random=False)
                 cache[f.name] = {"step": s, "screen": v.meets, "verdict": None if v.meets else v.as_dict()}
             if on_result:
                 on_result(cache)
