@@ -23,6 +23,7 @@ where (x_ss kappa, u_ss kappa) is the linear model's steady turn of curvature ka
 """
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import asdict, dataclass, field
 
@@ -45,7 +46,7 @@ GRAVITY = 9.81
 
 
 def energy_speed(front_speed, roll, steer, wheelbase: float = WHEELBASE, tilt: float = STEER_AXIS_TILT,
-                 com_height: float = COM_HEIGHT, gravity: float = GRAVITY):
+                 com_height: float = COM_HEIGHT, gravity: float = GRAVITY, xp=np):
     """Upright-equivalent forward speed (m/s) of the unpowered bicycle from one observation.
 
     The observed speed rF * theta_F_rate swings with the lean in a turn: the front wheel runs outside
@@ -61,18 +62,20 @@ def energy_speed(front_speed, roll, steer, wheelbase: float = WHEELBASE, tilt: f
     (5.93..6.05 m/s where the observed speed swung 5.75..7.48 m/s at 6 m/s on a R = 10 m circle),
     so the gains and the feed-forward do not follow the lean-induced swings, which otherwise close
     a destabilising loop (deeper lean -> higher observed speed -> deeper lean reference).
+
+    ``xp``: the array module, numpy (default; arrays or scalars) or torch (tensors of one dtype).
     """
-    v = np.asarray(front_speed, dtype=float)
-    roll = np.asarray(roll, dtype=float)
-    steer = np.asarray(steer, dtype=float)
-    de = np.arctan(np.tan(np.clip(steer, -1.4, 1.4)) * np.cos(tilt) / np.cos(np.clip(roll, -1.4, 1.4)))
-    v_com = v * np.cos(de) * (1.0 + com_height * np.sin(roll) * np.tan(de) / wheelbase)
-    v2 = v_com ** 2 - 2.0 * gravity * com_height * (1.0 - np.cos(roll))
-    est = np.sign(v_com) * np.sqrt(np.maximum(v2, 0.0))
+    if xp is np:
+        front_speed, roll, steer = (np.asarray(a, dtype=float) for a in (front_speed, roll, steer))
+    v = front_speed
+    de = xp.arctan(xp.tan(xp.clip(steer, -1.4, 1.4)) * math.cos(tilt) / xp.cos(xp.clip(roll, -1.4, 1.4)))
+    v_com = v * xp.cos(de) * (1.0 + com_height * xp.sin(roll) * xp.tan(de) / wheelbase)
+    v2 = v_com ** 2 - 2.0 * gravity * com_height * (1.0 - xp.cos(roll))
+    est = xp.sign(v_com) * xp.sqrt(xp.clip(v2, 0.0, None))
     # far from upright straight running (falling, steer beyond 60 deg) the first-order geometry
     # breaks down: keep the estimate within [0.75, 1.1] of the measured speed
-    lo, hi = np.minimum(0.75 * v, 1.1 * v), np.maximum(0.75 * v, 1.1 * v)
-    return np.clip(est, lo, hi)
+    lo, hi = xp.minimum(0.75 * v, 1.1 * v), xp.maximum(0.75 * v, 1.1 * v)
+    return xp.clip(est, lo, hi)
 #: the paper's evaluation range of forward speeds (m/s)
 EVALUATION_SPEEDS = (2.0, 7.0)
 
@@ -298,10 +301,10 @@ class PreviewUse:
             raise ValueError(f"max_curvature must be > 0, got {self.max_curvature!r}")
 
 
-def _arc_lateral(sigma, h, k):
+def _arc_lateral(sigma, h, k, xp=np):
     """Lateral coordinate of an arc (heading h, curvature k) after arc length sigma, from 0."""
     half = 0.5 * k * sigma
-    return sigma * np.sin(h + half) * np.sinc(half / np.pi)
+    return sigma * xp.sin(h + half) * xp.sinc(half / math.pi)
 
 
 def estimate_path(t: np.ndarray, spacing, use: PreviewUse = PreviewUse(), speed=None):
@@ -324,7 +327,7 @@ def estimate_path(t: np.ndarray, spacing, use: PreviewUse = PreviewUse(), speed=
     if use.points is not None:
         if use.points > n:
             raise ValueError(f"PreviewUse.points={use.points} but the preview has only {n} points after t_P0")
-        return _estimate_fixed(t, ds, use.points, use, speed)
+        return fit_preview(t, ds, use.points, use, speed)
     if speed is None:
         raise ValueError("PreviewUse(points=None) chooses the points by speed: pass speed")
     v = np.abs(np.asarray(speed, dtype=float))
@@ -332,7 +335,7 @@ def estimate_path(t: np.ndarray, spacing, use: PreviewUse = PreviewUse(), speed=
     m = np.broadcast_to(m, t.shape[:-1])
     out = None
     for k in np.unique(m):
-        res = _estimate_fixed(t, ds, int(k), use, speed)
+        res = fit_preview(t, ds, int(k), use, speed)
         if out is None:
             out = [np.array(r, dtype=float, copy=True) for r in res]
         else:
@@ -342,52 +345,60 @@ def estimate_path(t: np.ndarray, spacing, use: PreviewUse = PreviewUse(), speed=
     return tuple(o[()] if o.ndim == 0 else o for o in out)
 
 
-def _estimate_fixed(t, ds, m: int, use: PreviewUse, speed):
-    """estimate_path with a fixed number m of preview points after t_P0."""
+def fit_preview(t, ds, m: int, use: PreviewUse, speed=None, xp=np):
+    """:func:`estimate_path` with a fixed number m of preview points after t_P0.
+
+    ``xp``: the array module of ``t``, ``ds`` and ``speed``: numpy (default) or torch (float64
+    tensors: the arc fit's finite differences need double precision). One implementation serves
+    :class:`LQRController` (numpy) and :class:`whipple_rl.control.lqr_module.LQRModule` (torch).
+    """
     i = np.arange(1, m + 1, dtype=float)
     order = 3 if use.fit == "cubic" else 2
     X = np.stack([i ** p for p in range(1, order + 1)], axis=1)  # (points, order), in units of ds
     rel = t[..., 1:m + 1] - t[..., :1]
-    coef = rel @ np.linalg.pinv(X).T  # (..., order): coefficients in powers of i
+    pinv_t = np.linalg.pinv(X).T
+    if xp is not np:
+        pinv_t, i = xp.as_tensor(pinv_t, dtype=t.dtype), xp.as_tensor(i, dtype=t.dtype)
+    coef = rel @ pinv_t  # (..., order): coefficients in powers of i
     a = coef[..., 0] / ds
     b = coef[..., 1] / ds ** 2
-    s = np.clip(a, -0.99, 0.99)
-    h = np.arcsin(s)  # path tangent relative to the bicycle's yaw
-    cos_h = np.sqrt(1.0 - s ** 2)
+    s = xp.clip(a, -0.99, 0.99)
+    h = xp.arcsin(s)  # path tangent relative to the bicycle's yaw
+    cos_h = xp.sqrt(1.0 - s ** 2)
     if use.fit == "cubic":
         c = coef[..., 2] / ds ** 3
-        v = np.zeros_like(ds) if speed is None else np.asarray(speed, dtype=float)
-        sigma = np.minimum(v * use.curvature_lookahead, m * ds)
+        v = xp.zeros_like(ds) if speed is None else speed
+        sigma = xp.minimum(v * use.curvature_lookahead, m * ds)
         kappa = (2.0 * b + 6.0 * c * sigma) / cos_h
     else:
         kappa = 2.0 * b / cos_h
         if use.fit == "arc":
-            h, kappa = _fit_arc(rel, np.asarray(ds)[..., None] * i, h, kappa)
+            h, kappa = _fit_arc(rel, ds[..., None] * i, h, kappa, xp=xp)
     # P_P0 - P is normal to the path: its projection on the yaw frame's y-axis is -offset cos(h)
-    return -t[..., 0] / np.cos(h), -h, kappa
+    return -t[..., 0] / xp.cos(h), -h, kappa
 
 
-def _fit_arc(rel, sigma, h, k, iterations: int = 6):
+def _fit_arc(rel, sigma, h, k, iterations: int = 6, xp=np):
     """Gauss-Newton fit of (heading h, curvature k) of an arc through the points (sigma, rel)."""
     eh, ek = 1e-6, 1e-7
     for _ in range(iterations):
-        f = _arc_lateral(sigma, h[..., None], k[..., None])
+        f = _arc_lateral(sigma, h[..., None], k[..., None], xp)
         r = rel - f
-        jh = (_arc_lateral(sigma, h[..., None] + eh, k[..., None]) - f) / eh
-        jk = (_arc_lateral(sigma, h[..., None], k[..., None] + ek) - f) / ek
+        jh = (_arc_lateral(sigma, h[..., None] + eh, k[..., None], xp) - f) / eh
+        jk = (_arc_lateral(sigma, h[..., None], k[..., None] + ek, xp) - f) / ek
         # normal equations of the 2-parameter problem, solved in closed form
-        a11 = np.sum(jh * jh, -1)
-        a12 = np.sum(jh * jk, -1)
-        a22 = np.sum(jk * jk, -1)
-        b1 = np.sum(jh * r, -1)
-        b2 = np.sum(jk * r, -1)
+        a11 = xp.sum(jh * jh, -1)
+        a12 = xp.sum(jh * jk, -1)
+        a22 = xp.sum(jk * jk, -1)
+        b1 = xp.sum(jh * r, -1)
+        b2 = xp.sum(jk * r, -1)
         det = a11 * a22 - a12 ** 2
-        ok = np.abs(det) > 1e-18
-        det = np.where(ok, det, 1.0)
-        dh = np.where(ok, (a22 * b1 - a12 * b2) / det, 0.0)
-        dk = np.where(ok, (a11 * b2 - a12 * b1) / det, 0.0)
-        h = np.clip(h + dh, -1.4, 1.4)
-        k = np.clip(k + dk, -2.0, 2.0)
+        ok = xp.abs(det) > 1e-18
+        det = xp.where(ok, det, 1.0)
+        dh = xp.where(ok, (a22 * b1 - a12 * b2) / det, 0.0)
+        dk = xp.where(ok, (a11 * b2 - a12 * b1) / det, 0.0)
+        h = xp.clip(h + dh, -1.4, 1.4)
+        k = xp.clip(k + dk, -2.0, 2.0)
     return h, k
 
 

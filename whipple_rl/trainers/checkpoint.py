@@ -137,13 +137,31 @@ def load_checkpoint(path: str | os.PathLike, settings: str | None = None,
 
 def deployed_record(net_state: dict, *, n_obs: int, hidden: tuple[int, ...], limit: float, settings: str,
                     preset: str, steps: int, seed: int, deployed_kind: str, curriculum_complete: bool,
-                    validation_error: float | None) -> dict:
-    """The content of ``deployed.pt``."""
+                    validation_error: float | None, residual_prior: str | None = None) -> dict:
+    """The content of ``deployed.pt``. ``residual_prior``: "lqr" for a residual agent (the network is
+    the correction to the LQR's steering, ``limit`` its bound: ``trainers.residual``), else None."""
     return {"format": DEPLOYED_FORMAT, "version": VERSION, "net_state": net_state, "n_obs": int(n_obs),
             "hidden": [int(h) for h in hidden], "limit": float(limit), "settings": settings,
             "preset": preset, "steps": int(steps), "seed": int(seed), "deployed_kind": deployed_kind,
             "curriculum_complete": bool(curriculum_complete),
-            "validation_error": None if validation_error is None else float(validation_error)}
+            "validation_error": None if validation_error is None else float(validation_error),
+            "residual_prior": residual_prior}
+
+
+def deployed_module(record: dict) -> torch.nn.Module:
+    """The deterministic actor of a deployed record: obs [..., n_obs] -> steering set angle [..., 1]
+    (rad); for a residual agent the LQR baseline plus the network's correction."""
+    from .agent import deterministic_actor
+
+    module = deterministic_actor(record["n_obs"], tuple(record["hidden"]), record["net_state"], record["limit"])
+    prior = record.get("residual_prior")
+    if prior is None:
+        return module
+    from .residual import RESIDUAL_PRIOR, residual_actor
+
+    if prior != RESIDUAL_PRIOR:
+        raise CheckpointError(f"unknown residual prior {prior!r} (known: {RESIDUAL_PRIOR!r})")
+    return residual_actor(module, record["settings"])
 
 
 def _run_file(path: Path) -> Path:
@@ -168,12 +186,11 @@ def load_deterministic_actor(run_dir_or_checkpoint: str | os.PathLike) -> tuple[
 
     Accepts a run DIR (uses ``deployed.pt``, else the current actor of ``checkpoint.pt``), a
     ``deployed.pt`` file or a ``checkpoint.pt`` file. The module maps float32 observations
-    [..., n_obs] to the steering set angle [..., 1] in rad: limit * tanh(loc), limit = 70 deg.
+    [..., n_obs] to the steering set angle [..., 1] in rad: limit * tanh(loc), limit = 70 deg (a
+    residual agent: the LQR's steering plus the network's correction, ``deployed_module``).
     The dict holds settings, preset, steps, seed, n_obs, deployed_kind, curriculum_complete,
-    validation_error.
+    validation_error, residual_prior.
     """
-    from .agent import deterministic_actor
-
     path = _run_file(Path(run_dir_or_checkpoint))
     if not path.exists():
         raise CheckpointError(f"no deployed actor or checkpoint at {str(run_dir_or_checkpoint)!r}")
@@ -185,7 +202,7 @@ def load_deterministic_actor(run_dir_or_checkpoint: str | os.PathLike) -> tuple[
     rec = _actor_record(data, fmt)
     if rec is None:
         raise CheckpointError(f"{str(path)!r} is neither a deployed actor nor a checkpoint")
-    module = deterministic_actor(rec["n_obs"], tuple(rec["hidden"]), rec["net_state"], rec["limit"])
+    module = deployed_module(rec)
     meta = {k: v for k, v in rec.items() if k not in ("net_state", "format", "version")}
     meta["source"] = str(path)
     return module, meta
@@ -197,9 +214,7 @@ def export_deployed(record: dict, settings: str, path: str | os.PathLike, metada
     updated with ``metadata``. Returns the path written."""
     from whipple_rl.policy_file import export_policy
 
-    from .agent import deterministic_actor
-
-    module = deterministic_actor(record["n_obs"], tuple(record["hidden"]), record["net_state"], record["limit"])
+    module = deployed_module(record)
     meta = {k: v for k, v in record.items() if k not in ("net_state", "format", "version")}
     meta.update(metadata or {})
     return export_policy(module, settings, path, meta)

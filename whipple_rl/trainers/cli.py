@@ -75,6 +75,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="validate, keep and ship a moving average of the actor's weights (decay per "
                              "update, e.g. 0.999) instead of the latest actor; training rides still use the "
                              "latest (default: off, the paper's)")
+    parser.add_argument("--residual-lqr", type=float, default=None, metavar="DEG",
+                        help="residual agent: the agent learns a correction of at most DEG degrees to the LQR "
+                             "baseline's steering set angle (the sum clipped to +-70 deg; trainers.residual); "
+                             "the exported policy holds both (default: off, the agent steers alone)")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
     parser.add_argument("--workers", type=int, default=None, help="override the preset's env workers")
     parser.add_argument("--no-progress", action="store_true",
@@ -123,7 +127,8 @@ def config_from_args(args: argparse.Namespace):
                        actor_lr=args.actor_lr, min_gap_complete=gap, compile_update=args.compile,
                        randomization=randomization, val_helper=args.validation_helper == "on",
                        val_speeds=args.validation_speeds, speed_sampling=args.speed_sampling,
-                       actor_average=args.actor_average, command=_command_line(args), **extra)
+                       actor_average=args.actor_average, residual_lqr_deg=args.residual_lqr,
+                       command=_command_line(args), **extra)
 
 
 def _command_line(args: argparse.Namespace) -> str:
@@ -174,6 +179,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--validation-speeds", args.validation_speeds]
     if args.actor_average is not None:
         parts += ["--actor-average", repr(args.actor_average)]
+    if args.residual_lqr is not None:
+        parts += ["--residual-lqr", repr(args.residual_lqr)]
     if args.checkpoint_every != 25_000:
         parts += ["--checkpoint-every", str(args.checkpoint_every)]
     if args.workers is not None:

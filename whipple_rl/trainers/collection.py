@@ -41,6 +41,17 @@ def default_env_factory(settings: str, seed: int | None = None, **kwargs):
     return make_env(settings, seed=seed, **kwargs)
 
 
+def run_env_factory(cfg):
+    """The env factory of a run's ``TrainConfig``: ``cfg.env_factory`` (default ``default_env_factory``),
+    wrapped in ``residual.ResidualEnvFactory`` when ``cfg.residual_lqr_deg`` is set."""
+    factory = cfg.env_factory or default_env_factory
+    if cfg.residual_lqr_deg is None:
+        return factory
+    from .residual import ResidualEnvFactory
+
+    return ResidualEnvFactory(factory, float(cfg.residual_lqr_deg))
+
+
 def _in_main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
@@ -134,7 +145,7 @@ class Collection:
         self._thread = None
         self.collector = None
         self.env = None
-        factory = cfg.env_factory or default_env_factory
+        factory = run_env_factory(cfg)
         env_kwargs = dict(cfg.env_kwargs)
         if cfg.speed_sampling != "uniform":   # the training rides only (the validation env draws uniformly)
             env_kwargs["speed_sampling"] = cfg.speed_sampling
@@ -163,7 +174,7 @@ class Collection:
                                  randomization=cfg.randomization) for i in range(p.workers)]
         self.env = fns[0]() if p.workers == 1 else ParallelEnv(p.workers, fns, mp_start_method="spawn")
         if self.overlap:  # the collector thread gets its own copy of the actor
-            policy, self.net = build_actor(n_obs, p.hidden, obs_scale=obs_scale)
+            policy, self.net = build_actor(n_obs, p.hidden, float(train_actor.spec["action"].high.max()), obs_scale)
             self.net.load_state_dict(actor_net_train.state_dict())
         else:
             policy, self.net = train_actor, actor_net_train

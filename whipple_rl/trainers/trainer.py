@@ -33,13 +33,14 @@ from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 from ..envs.env import SPEED_SAMPLING
 from . import checkpoint as ckpt
 from .augment import mirror_transitions
-from .agent import STEER_LIMIT, build_sac, deterministic_actor, observation_scale, sac_update
+from .agent import build_sac, deterministic_actor, observation_scale, sac_update
 from .compiled_loss import CompiledSACLoss
 from .nstep import STEPS_KEY, n_step_transitions
-from .collection import REPLAY_KEYS, Collection, default_env_factory, sigint, workers_ignore_ctrl_c
+from .collection import REPLAY_KEYS, Collection, run_env_factory, sigint, workers_ignore_ctrl_c
 from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, validation_success
 from .presets import PRESETS, Preset
 from .randomization import DomainRandomization
+from .residual import RESIDUAL_PRIOR, check_bound
 from .validation import VALIDATION_SPEEDS, ValidationHelper, better_fallback, ride_ranges, validation_errors
 
 EXIT_OK, EXIT_ERROR, EXIT_NAN = 0, 2, 3
@@ -101,6 +102,9 @@ class TrainConfig:
     # how the SAC update runs (the same losses and parameter updates either way, tests/test_compiled_loss.py)
     compile_update: bool = False       # SACLoss forward under torch.compile and fused Adam (trainers.compiled_loss);
                                        # the first update compiles (profile_seconds["compile"])
+    residual_lqr_deg: float | None = None  # the agent learns a correction of at most this many deg to the
+                                       # LQR baseline's steering set angle (trainers.residual); None: the
+                                       # agent steers alone (the paper's)
     actor_average: float | None = None  # judge and ship an exponential moving average of the actor's weights
                                        # (decay per actor update, e.g. 0.999: about the last 1000 updates)
                                        # instead of the latest actor; collection still uses the latest.
@@ -156,7 +160,7 @@ class Trainer:
 
     # -- set up ---------------------------------------------------------------------------------
     def _factory(self):
-        return self.cfg.env_factory or default_env_factory
+        return run_env_factory(self.cfg)
 
     def _setup(self) -> None:
         cfg, p = self.cfg, self.preset
@@ -165,8 +169,15 @@ class Trainer:
                              f"got {type(cfg.randomization).__name__}")
         ck_path = self.out / ckpt.CHECKPOINT_NAME
         self._resume_data = None
+        if cfg.residual_lqr_deg is not None:
+            check_bound(cfg.residual_lqr_deg)
         if cfg.resume:
             self._resume_data = ckpt.load_checkpoint(ck_path, cfg.settings, p.to_dict())
+            saved = self._resume_data.get("residual_lqr_deg")
+            if saved != cfg.residual_lqr_deg:
+                raise ckpt.CheckpointError(
+                    f"{str(ck_path)!r} was trained with residual_lqr_deg={saved!r}, not {cfg.residual_lqr_deg!r}; "
+                    f"resume with the same --residual-lqr or choose another --out")
         elif ck_path.exists():
             raise ckpt.CheckpointError(f"{str(self.out)!r} already holds a run ({ckpt.CHECKPOINT_NAME}); "
                                        f"pass --resume to continue it or choose another --out")
@@ -178,12 +189,13 @@ class Trainer:
         self._val_seed = cfg.seed * 7919 + 104_729   # the helper's env, if any, gets the next seed
         self.val_env = self._factory()(cfg.settings, seed=self._val_seed, **cfg.env_kwargs)
         self.n_obs = int(self.val_env.observation_spec["observation"].shape[-1])
+        self.limit = float(self.val_env.action_spec.high.max())   # 70 deg, or a residual agent's bound
         base = getattr(self.val_env, "base_env", self.val_env)   # the workers' envs are made alike
         if cfg.randomization is not None and cfg.randomization.changes_bicycle() and not hasattr(base, "set_bicycle"):
             raise ValueError(f"the randomization changes the bicycle, but {type(base).__name__} has no "
                              "set_bicycle (randomize only noise_scale with this env)")
         self.obs_scale = observation_scale(cfg.settings, self.n_obs) if p.scale_observations else None
-        self.sac = build_sac(self.n_obs, p, obs_scale=self.obs_scale, fused=cfg.compile_update)
+        self.sac = build_sac(self.n_obs, p, limit=self.limit, obs_scale=self.obs_scale, fused=cfg.compile_update)
         self.loss_fn = CompiledSACLoss(self.sac.loss, compile=True) if cfg.compile_update else None
         self.curriculum = Curriculum(cfg.n_dec, cfg.for_part, cfg.lerp)
         if cfg.start_part not in (1, 2, 3, 4):
@@ -217,7 +229,7 @@ class Trainer:
             for group in self.sac.optim_actor.param_groups:
                 group["lr"] = float(cfg.actor_lr)
         self.actor_average = self._make_actor_average()
-        self.det = deterministic_actor(self.n_obs, p.hidden, obs_scale=self.obs_scale)
+        self.det = deterministic_actor(self.n_obs, p.hidden, limit=self.limit, obs_scale=self.obs_scale)
         self._runs: dict[int, tuple[float, int]] = {}
         self._ep_done_rewards: list[float] = []
         self._ep_done_lens: list[int] = []
@@ -225,7 +237,7 @@ class Trainer:
         self._val_helper = None
         if cfg.val_helper and cfg.val_rides > 1:  # started here: it builds its env while the run warms up
             self._val_helper = ValidationHelper(self._factory(), cfg.settings, self._val_seed + 1,
-                                                cfg.env_kwargs, self.n_obs, p.hidden, self.obs_scale)
+                                                cfg.env_kwargs, self.n_obs, p.hidden, self.obs_scale, self.limit)
 
     def _make_actor_average(self) -> AveragedModel | None:
         """The moving average of the actor's weights (``TrainConfig.actor_average``), restored on resume."""
@@ -355,9 +367,10 @@ class Trainer:
 
     def _record(self, kind: str, steps: int, error: float | None, complete: bool) -> dict:
         return ckpt.deployed_record(self._net_state(), n_obs=self.n_obs, hidden=self.preset.hidden,
-                                    limit=STEER_LIMIT, settings=self.cfg.settings, preset=self.preset.name,
+                                    limit=self.limit, settings=self.cfg.settings, preset=self.preset.name,
                                     steps=steps, seed=self.cfg.seed, deployed_kind=kind,
-                                    curriculum_complete=complete, validation_error=error)
+                                    curriculum_complete=complete, validation_error=error,
+                                    residual_prior=RESIDUAL_PRIOR if self.cfg.residual_lqr_deg else None)
 
     def _params_finite(self) -> bool:
         return all(torch.isfinite(v).all() for v in self.sac.loss.state_dict().values()
@@ -421,6 +434,7 @@ class Trainer:
             "start": self.start_info,
             "randomization": None if self.cfg.randomization is None else self.cfg.randomization.to_dict(),
             "actor_average": None if self.actor_average is None else self.actor_average.state_dict(),
+            "residual_lqr_deg": self.cfg.residual_lqr_deg,
         }
         if self.cfg.save_buffer:
             ckpt.save_buffer_atomic(self.rb, self.out / "buffer")
@@ -449,6 +463,7 @@ class Trainer:
             "randomization": None if self.cfg.randomization is None else self.cfg.randomization.to_dict(),
             "start": getattr(self, "start_info", None), "critic_warmup": int(self.cfg.critic_warmup),
             "actor_lr": self.cfg.actor_lr, "actor_average": self.cfg.actor_average,
+            "residual_lqr_deg": self.cfg.residual_lqr_deg,
             "validation_gap": int(self.cfg.min_gap), "validation_gap_after_curriculum": self.cfg.min_gap_complete,
             "validation_speeds": self.cfg.val_speeds, "speed_sampling": self.cfg.speed_sampling,
             "steps": self.steps, "updates": self.updates, "episodes": self.episodes,
@@ -708,6 +723,8 @@ class Trainer:
             meta["command"] = self.cfg.command
         if self.cfg.randomization is not None:
             meta["randomization"] = self.cfg.randomization.to_dict()
+        if self.cfg.residual_lqr_deg:
+            meta["residual_lqr_deg"] = self.cfg.residual_lqr_deg
         try:
             ckpt.export_deployed(self._deployed_for_export(), self.cfg.settings, self.out / "policy.pt", meta)
         except Exception as exc:  # export problems must not lose the run

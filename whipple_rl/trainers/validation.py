@@ -19,7 +19,7 @@ import numpy as np
 import torch
 from tensordict.nn import TensorDictModule
 
-from .agent import deterministic_actor
+from .agent import STEER_LIMIT, deterministic_actor
 from .collection import workers_ignore_ctrl_c
 from .curriculum import ride_error, validation_success
 
@@ -80,14 +80,14 @@ def validation_errors(env, actor, rides: int, ride_steps: int, distance_key: str
     return errors
 
 
-def _helper_loop(conn, stop, factory, settings, seed, env_kwargs, n_obs, hidden, obs_scale) -> None:
+def _helper_loop(conn, stop, factory, settings, seed, env_kwargs, n_obs, hidden, obs_scale, limit) -> None:
     """The helper process: build the env and an actor, then ride each job sent on ``conn`` (a tuple
     (actor state, per-ride reset ranges, rides, ride_steps, distance_key, eta_y, eta_e, early_stop)) and send
     back its errors, until ``None`` arrives. An exception is sent back as its text."""
     torch.set_num_threads(1)
     try:
         env = factory(settings, seed=seed, **env_kwargs)
-        actor = deterministic_actor(n_obs, hidden, obs_scale=obs_scale)
+        actor = deterministic_actor(n_obs, hidden, limit=limit, obs_scale=obs_scale)
     except Exception as exc:  # reported at the first job
         env, failure = None, f"{type(exc).__name__}: {exc}"
     while True:
@@ -112,8 +112,8 @@ class ValidationHelper:
     """A second process that rides part of every validation on an env of its own.
 
     ``factory(settings, seed=seed, **env_kwargs)`` builds its env (it must be picklable, as for the
-    collector's workers); ``n_obs``, ``hidden`` and ``obs_scale`` describe the actor network whose
-    state each job sends. The process starts at once (spawn; it imports torch and Exudyn and builds
+    collector's workers); ``n_obs``, ``hidden``, ``obs_scale`` and ``limit`` (rad, the actor's action
+    bound) describe the actor network whose state each job sends. The process starts at once (spawn; it imports torch and Exudyn and builds
     its env in the background) and ignores Ctrl-C; ``close`` stops it.
 
     Use: ``validate(env, actor, ranges, rides, ...)`` rides one validation, half here and half there;
@@ -128,13 +128,13 @@ class ValidationHelper:
     """
 
     def __init__(self, factory, settings: str, seed: int, env_kwargs: dict, n_obs: int,
-                 hidden: tuple[int, ...], obs_scale=None) -> None:
+                 hidden: tuple[int, ...], obs_scale=None, limit: float = STEER_LIMIT) -> None:
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
         self.stop_event = ctx.Event()
         self._proc = ctx.Process(target=_helper_loop, name="validation-helper", daemon=True,
                                  args=(child, self.stop_event, factory, settings, seed, dict(env_kwargs),
-                                       n_obs, tuple(hidden), obs_scale))
+                                       n_obs, tuple(hidden), obs_scale, float(limit)))
         with workers_ignore_ctrl_c():
             self._proc.start()
         child.close()

@@ -1,0 +1,106 @@
+"""Residual learning: the agent learns a bounded correction to the LQR baseline's steering.
+
+With ``TrainConfig.residual_lqr_deg = b`` (``whipple-rl train --residual-lqr b``) the agent's action
+is no longer the steering set angle itself but a correction in [-b, b] deg that is added to the
+gain-scheduled LQR's (``whipple_rl.control``), the sum clipped to the paper's +-70 deg:
+
+    delta_set = clip(delta_LQR(obs) + correction(obs), -70 deg, 70 deg)
+
+The env of the run gets a :class:`ResidualAction` transform that does the addition (the replay
+buffer, the critics and the validation rides see the correction); the deployed and exported agent
+is a :class:`ResidualActor`, the same sum as one torch module (``LQRModule`` + the actor network),
+so every command rides it like any other policy of its settings. A correction of 0 is the LQR, so
+the agent starts as a rider that already follows the path and learns where the linear design
+falls short (residual policy learning: Johannink et al. 2019, Silver et al. 2018).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import torch
+from tensordict import TensorDictBase
+from torch import nn
+from torchrl.data import Bounded
+from torchrl.envs.transforms import Transform
+
+from .agent import STEER_LIMIT
+
+#: the prior of a residual agent (the name stored in the deployed record)
+RESIDUAL_PRIOR = "lqr"
+
+
+def check_bound(bound_deg) -> float:
+    """``bound_deg`` (deg) as a float in (0, 140]; ``ValueError`` otherwise."""
+    if isinstance(bound_deg, bool) or not isinstance(bound_deg, (int, float)) or not 0 < float(bound_deg) <= 140:
+        raise ValueError(f"the residual bound must be a number of degrees in (0, 140], got {bound_deg!r}")
+    return float(bound_deg)
+
+
+class ResidualAction(Transform):
+    """The action going into the env is ``clip(prior(observation) + action, -limit, limit)``.
+
+    ``prior``: a policy (numpy obs [..., n_obs] -> steering set angle [...] in rad, e.g.
+    ``whipple_rl.control.load_lqr(settings)``) called on the transformed ``observation``; ``bound``
+    (rad): the correction's bound, which becomes the env's action spec; ``limit`` (rad): the steering
+    set angle's bound. The rollout keeps the correction under "action".
+    """
+
+    def __init__(self, prior: Callable, bound: float, limit: float = STEER_LIMIT) -> None:
+        super().__init__(in_keys_inv=["action"], out_keys_inv=["action"])
+        if not 0 < bound <= 2 * limit:
+            raise ValueError(f"bound must be in (0, {2 * limit}] rad, got {bound!r}")
+        self.prior = prior
+        self.bound = float(bound)
+        self.limit = float(limit)
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get("action")
+        obs = tensordict.get("observation")
+        prior = torch.as_tensor(self.prior(obs.detach().cpu().numpy()), dtype=action.dtype).reshape(action.shape)
+        return tensordict.set("action", (prior + action).clamp(-self.limit, self.limit))
+
+    def transform_action_spec(self, action_spec):
+        action_spec["action"] = Bounded(-self.bound, self.bound, shape=action_spec["action"].shape,
+                                        dtype=action_spec["action"].dtype)
+        return action_spec
+
+
+@dataclass(frozen=True)
+class ResidualEnvFactory:
+    """An env factory (``factory(settings, seed=..., **kwargs)``) whose envs take the correction of a
+    residual agent: ``base``'s env with ``ResidualAction(load_lqr(settings), radians(bound_deg))``
+    appended. Picklable when ``base`` is (the collector's workers build their envs with it)."""
+
+    base: Callable
+    bound_deg: float
+
+    def __call__(self, settings, seed=None, **kwargs):
+        from whipple_rl.control import load_lqr
+
+        env = self.base(settings, seed=seed, **kwargs)
+        env.append_transform(ResidualAction(load_lqr(settings), math.radians(check_bound(self.bound_deg))))
+        return env
+
+
+class ResidualActor(nn.Module):
+    """obs [..., n_obs] (float32) -> clip(prior(obs) + correction(obs), -limit, limit) [..., 1] (rad):
+    the deployed residual agent, ``prior`` an ``LQRModule`` and ``correction`` the trained actor
+    (both torch modules mapping obs to [..., 1] rad)."""
+
+    def __init__(self, prior: nn.Module, correction: nn.Module, limit: float = STEER_LIMIT) -> None:
+        super().__init__()
+        self.prior = prior
+        self.correction = correction
+        self.limit = float(limit)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return (self.prior(obs) + self.correction(obs)).clamp(-self.limit, self.limit)
+
+
+def residual_actor(correction: nn.Module, settings: str) -> ResidualActor:
+    """The deployed residual agent of ``settings``: the LQR baseline as a module plus ``correction``."""
+    from whipple_rl.control.lqr_module import lqr_module
+
+    return ResidualActor(lqr_module(settings), correction).eval().requires_grad_(False)
