@@ -20,7 +20,8 @@ FORBIDDEN = {
     "policy_file": {"envs", "transforms", "trainers", "control", "evaluation", "explain"},
     "envs": {"trainers", "control", "evaluation", "explain"},
     "transforms": {"trainers", "control", "evaluation", "explain"},
-    "trainers": {"control", "evaluation", "explain"},
+    # trainers may use the LQR baseline (a residual agent learns a correction to it), never the reverse
+    "trainers": {"evaluation", "explain"},
     "control": {"envs", "transforms", "trainers", "evaluation", "explain"},
     "evaluation": {"explain"},
 }

@@ -16,6 +16,7 @@ falls short (residual policy learning: Johannink et al. 2019, Silver et al. 2018
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Callable
 
@@ -38,6 +39,16 @@ def check_bound(bound_deg) -> float:
     return float(bound_deg)
 
 
+def check_residual(settings, bound_deg) -> float:
+    """Refuse a residual run before it starts: ``ValueError`` for a bound outside (0, 140] deg or for
+    settings whose LQR cannot be a torch module (``alt2``: ``lqr_module``). Returns the bound."""
+    from whipple_rl.control.lqr_module import lqr_module
+
+    bound = check_bound(bound_deg)
+    lqr_module(settings)
+    return bound
+
+
 class ResidualAction(Transform):
     """The action going into the env is ``clip(prior(observation) + action, -limit, limit)``.
 
@@ -58,7 +69,10 @@ class ResidualAction(Transform):
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action")
         obs = tensordict.get("observation")
-        prior = torch.as_tensor(self.prior(obs.detach().cpu().numpy()), dtype=action.dtype).reshape(action.shape)
+        with warnings.catch_warnings():   # a prior's warnings (e.g. a clamped speed) at every step are noise
+            warnings.simplefilter("ignore", RuntimeWarning)
+            prior = self.prior(obs.detach().cpu().numpy())
+        prior = torch.as_tensor(prior, dtype=action.dtype).reshape(action.shape)
         return tensordict.set("action", (prior + action).clamp(-self.limit, self.limit))
 
     def transform_action_spec(self, action_spec):
@@ -80,7 +94,9 @@ class ResidualEnvFactory:
         from whipple_rl.control import load_lqr
 
         env = self.base(settings, seed=seed, **kwargs)
-        env.append_transform(ResidualAction(load_lqr(settings), math.radians(check_bound(self.bound_deg))))
+        # clamp: in a crash the observed speed leaves the schedule (the wheel can even turn backwards)
+        prior = load_lqr(settings, out_of_range="clamp")
+        env.append_transform(ResidualAction(prior, math.radians(check_bound(self.bound_deg))))
         return env
 
 

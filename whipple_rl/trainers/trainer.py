@@ -40,7 +40,7 @@ from .collection import REPLAY_KEYS, Collection, run_env_factory, sigint, worker
 from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, validation_success
 from .presets import PRESETS, Preset
 from .randomization import DomainRandomization
-from .residual import RESIDUAL_PRIOR, check_bound
+from .residual import RESIDUAL_PRIOR, check_residual
 from .validation import VALIDATION_SPEEDS, ValidationHelper, better_fallback, ride_ranges, validation_errors
 
 EXIT_OK, EXIT_ERROR, EXIT_NAN = 0, 2, 3
@@ -170,7 +170,7 @@ class Trainer:
         ck_path = self.out / ckpt.CHECKPOINT_NAME
         self._resume_data = None
         if cfg.residual_lqr_deg is not None:
-            check_bound(cfg.residual_lqr_deg)
+            check_residual(cfg.settings, cfg.residual_lqr_deg)
         if cfg.resume:
             self._resume_data = ckpt.load_checkpoint(ck_path, cfg.settings, p.to_dict())
             saved = self._resume_data.get("residual_lqr_deg")

@@ -1,0 +1,146 @@
+"""The LQR as a torch module and the residual agent (a learned correction to the LQR's steering)."""
+import argparse
+import math
+import warnings
+
+import numpy as np
+import pytest
+import torch
+from torchrl.envs.utils import check_env_specs
+
+from whipple_rl.control import load_lqr
+from whipple_rl.control.lqr import energy_speed
+from whipple_rl.control.lqr_module import LQRModule, lqr_module
+from whipple_rl.settings import feature_names
+from whipple_rl.trainers.agent import deterministic_actor
+from whipple_rl.trainers.checkpoint import deployed_module, deployed_record
+from whipple_rl.trainers.collection import default_env_factory, run_env_factory
+from whipple_rl.trainers.residual import (ResidualAction, ResidualActor, ResidualEnvFactory, check_bound,
+                                          check_residual, residual_actor)
+from whipple_rl.trainers.trainer import TrainConfig
+
+
+def _observations(settings: str, n: int = 64, seed: int = 0) -> np.ndarray:
+    """Plausible observations of ``settings``: small lean and steer, 2..7 m/s, a preview on an arc."""
+    rng = np.random.default_rng(seed)
+    names = feature_names(settings)
+    obs = np.zeros((n, len(names)))
+    speed = rng.uniform(2.0, 7.0, n)
+    values = {"roll": rng.normal(0, 0.05, n), "steer": rng.normal(0, 0.05, n),
+              "roll_rate": rng.normal(0, 0.3, n), "steer_rate": rng.normal(0, 0.5, n),
+              "speed": speed, "theta_F_rate": speed / 0.35, "yaw_x": np.ones(n)}
+    offset, heading, kappa = rng.normal(0, 0.1, n), rng.normal(0, 0.05, n), rng.uniform(-0.1, 0.1, n)
+    values["heading_error"], values["lateral_offset"] = heading, offset
+    for i in range(5):  # lateral position of the path points i * 0.4 s ahead, in the yaw frame
+        sigma = i * 0.4 * speed
+        values[f"t_P{i}"] = -offset + np.sin(-heading) * sigma + 0.5 * kappa * sigma ** 2
+        values[f"kappa_P{i}"] = kappa
+    for j, name in enumerate(names):
+        obs[:, j] = values.get(name, 0.0)
+    return obs
+
+
+@pytest.mark.parametrize("settings", ["prop", "relcurv", "alt1"])
+def test_lqr_module_gives_the_controllers_steering(settings):
+    obs = _observations(settings)
+    expected = load_lqr(settings)(obs)
+    module = lqr_module(settings)
+    got = module(torch.as_tensor(obs, dtype=torch.float32)).numpy()
+    assert got.shape == (len(obs), 1)
+    assert np.abs(expected).max() > 0.05                 # the observations ask for real steering
+    np.testing.assert_allclose(got[:, 0], expected, atol=2e-5)
+
+
+def test_lqr_module_exports_and_clamps_unscheduled_speeds(tmp_path):
+    module = lqr_module("relcurv")
+    obs = torch.as_tensor(_observations("relcurv", 8), dtype=torch.float32)
+    program = torch.export.export(module, (obs,))
+    np.testing.assert_allclose(program.module()(obs).numpy(), module(obs).numpy(), atol=1e-6)
+    fast = obs.clone()
+    fast[:, feature_names("relcurv").index("speed")] = 30.0   # beyond the grid (11 m/s): clamped, finite
+    assert torch.isfinite(module(fast)).all()
+    with pytest.raises(ValueError, match="velocity-scaled preview"):
+        lqr_module("alt2")
+
+
+def test_energy_speed_is_the_same_in_torch():
+    v, roll, steer = np.array([2.0, 5.0, 7.0]), np.array([0.0, 0.2, -0.3]), np.array([0.05, -0.1, 0.2])
+    expected = energy_speed(v, roll, steer)
+    got = energy_speed(*(torch.as_tensor(a) for a in (v, roll, steer)), xp=torch).numpy()
+    np.testing.assert_allclose(got, expected, rtol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def residual_env():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return ResidualEnvFactory(default_env_factory, 20.0)("relcurv", seed=3)
+
+
+def test_residual_env_adds_the_lqr_and_keeps_the_correction(residual_env):
+    env = residual_env
+    assert float(env.action_spec.high.max()) == pytest.approx(math.radians(20.0))
+    check_env_specs(env)
+    lqr = load_lqr("relcurv")
+    td = env.reset()
+    obs = td["observation"].numpy()
+    td["action"] = torch.full((1,), 0.1)
+    applied = env.transform[-1].inv(td.clone())["action"]
+    assert float(applied) == pytest.approx(float(lqr(obs)) + 0.1, abs=1e-6)
+    roll = env.rollout(20, policy=lambda td: td.set("action", torch.full((1,), -0.05)))
+    assert torch.allclose(roll["action"], torch.full_like(roll["action"], -0.05))   # the correction is stored
+
+
+def test_residual_action_clips_the_sum_and_checks_its_bound():
+    tf = ResidualAction(lambda obs: np.full(obs.shape[:-1], 1.2), bound=0.5)
+    from tensordict import TensorDict
+
+    td = TensorDict({"observation": torch.zeros(3), "action": torch.full((1,), 0.4)}, [])
+    assert float(tf.inv(td)["action"]) == pytest.approx(math.radians(70.0))
+    with pytest.raises(ValueError, match="bound"):
+        ResidualAction(lambda o: 0.0, bound=0.0)
+    for bad in (0, -5.0, 200.0, True, "20"):
+        with pytest.raises(ValueError, match="residual bound"):
+            check_bound(bad)
+    assert check_residual("relcurv", 20) == 20.0
+    with pytest.raises(ValueError, match="velocity-scaled preview"):
+        check_residual("alt2", 20)
+
+
+def test_residual_actor_is_the_lqr_plus_the_correction():
+    obs = torch.as_tensor(_observations("relcurv", 16), dtype=torch.float32)
+    correction = deterministic_actor(len(feature_names("relcurv")), (8, 8), limit=math.radians(20.0))
+    actor = residual_actor(correction, "relcurv")
+    expected = (lqr_module("relcurv")(obs) + correction(obs)).clamp(-math.radians(70), math.radians(70))
+    torch.testing.assert_close(actor(obs), expected)
+    assert isinstance(actor.prior, LQRModule)
+
+
+def test_deployed_record_of_a_residual_agent_loads_with_the_lqr():
+    n_obs = len(feature_names("relcurv"))
+    net = deterministic_actor(n_obs, (8,), limit=math.radians(20.0)).net
+    common = dict(n_obs=n_obs, hidden=(8,), limit=math.radians(20.0), settings="relcurv", preset="fast",
+                  steps=1, seed=0, deployed_kind="best", curriculum_complete=False, validation_error=None)
+    plain = deployed_module(deployed_record(net.state_dict(), **common))
+    residual = deployed_module(deployed_record(net.state_dict(), **common, residual_prior="lqr"))
+    assert isinstance(residual, ResidualActor) and not isinstance(plain, ResidualActor)
+    obs = torch.as_tensor(_observations("relcurv", 4), dtype=torch.float32)
+    torch.testing.assert_close(residual(obs), (lqr_module("relcurv")(obs) + plain(obs)).clamp(-math.radians(70), math.radians(70)),
+                               atol=1e-6, rtol=0)
+    from whipple_rl.trainers.checkpoint import CheckpointError
+
+    with pytest.raises(CheckpointError, match="unknown residual prior"):
+        deployed_module(deployed_record(net.state_dict(), **common, residual_prior="pid"))
+
+
+def test_train_config_and_cli_choose_the_residual_factory():
+    assert run_env_factory(TrainConfig()) is default_env_factory
+    factory = run_env_factory(TrainConfig(residual_lqr_deg=15.0))
+    assert isinstance(factory, ResidualEnvFactory) and factory.bound_deg == 15.0
+    from whipple_rl.trainers.cli import add_arguments, config_from_args
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    cfg = config_from_args(parser.parse_args(["--settings", "relcurv", "--residual-lqr", "15", "--total-steps", "10",
+                                                  "--out", "unused"]))
+    assert cfg.residual_lqr_deg == 15.0 and "--residual-lqr 15.0" in cfg.command
