@@ -47,8 +47,8 @@ def summary_table(metrics: dict) -> str:
     return "\n".join(lines)
 
 
-def shap_table(out: Path, top: int = 8) -> str:
-    rec = json.loads((out / "explain" / "shap_ranking.json").read_text())
+def shap_table(out: Path, top: int = 8, name: str = "explain") -> str:
+    rec = json.loads((out / name / "shap_ranking.json").read_text())
     lines = ["| rank | feature | mean abs SHAP (rad) |", "|---|---|---|"]
     for i, r in enumerate(rec["ranking"][:top], 1):
         lines.append(f"| {i} | {r['feature']} | {r['mean_abs_shap']:.4f} |")
@@ -69,9 +69,10 @@ def main(argv=None) -> int:
         t = json.loads(targets.read_text())
         print("\n## targets (benchmark)\n")
         print(per_speed_table(t, "benchmark", [p["label"] for p in t["policies"]]))
-    if (out / "explain" / "shap_ranking.json").exists():
-        print("\n## SHAP\n")
-        print(shap_table(out))
+    for name in ("explain", "explain-prop"):
+        if (out / name / "shap_ranking.json").exists():
+            print(f"\n## SHAP ({name})\n")
+            print(shap_table(out, name=name))
     return 0
 
 

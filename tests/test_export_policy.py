@@ -192,7 +192,7 @@ def test_pretrained_prop_is_the_shipped_prop_agent(tmp_path, monkeypatch):
     monkeypatch.setattr(policies, "PRETRAINED_PROP_PATH", tmp_path / "no-agent.pt")
     with pytest.raises(PretrainedNotAvailableError, match="pretrained-prop"):
         load_policy("pretrained-prop")
-    assert load_policy("pretrained").settings == "prop"      # the other name keeps its own file
+    assert load_policy("pretrained").settings == "relcurv"   # the other name keeps its own file
 
 
 def test_init_actor_accepts_every_shipped_agent_name():

@@ -1,30 +1,55 @@
-"""The agent shipped in whipple_rl/assets/pretrained.pt: a real file, its metadata, and a short ride."""
+"""The agents shipped in whipple_rl/assets: real files, their metadata, and a short ride.
+
+``pretrained.pt`` is the default agent (``relcurv``, a residual agent: the LQR plus a learned
+correction); ``pretrained-prop.pt`` the agent of the paper's ``prop`` setting."""
 import json
 
 import numpy as np
 import pytest
 
 from whipple_rl.cli import main
-from whipple_rl.explain import PRETRAINED_PATH, load_policy, read_policy_metadata
-from whipple_rl.settings import feature_names
+from whipple_rl.explain import PRETRAINED_PATH, PRETRAINED_PROP_PATH, load_policy, read_policy_metadata
+from whipple_rl.settings import feature_names, mirror_signs
+
+SHIPPED = {"pretrained": PRETRAINED_PATH, "pretrained-prop": PRETRAINED_PROP_PATH}
+SETTINGS = {"pretrained": "relcurv", "pretrained-prop": "prop"}
 
 
-def test_shipped_agent_file_and_metadata():
-    assert PRETRAINED_PATH.is_file()
-    assert PRETRAINED_PATH.stat().st_size <= 5 * 1024 * 1024
-    meta = read_policy_metadata(PRETRAINED_PATH)
-    assert meta["settings"] == "prop"
-    assert meta["command"].startswith("whipple-rl train --settings prop --seed ")
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_shipped_agent_file_and_metadata(name):
+    path = SHIPPED[name]
+    assert path.is_file()
+    assert path.stat().st_size <= 5 * 1024 * 1024
+    meta = read_policy_metadata(path)
+    assert meta["settings"] == SETTINGS[name]
+    assert meta["command"].startswith(f"whipple-rl train --settings {SETTINGS[name]} --seed ")
     assert isinstance(meta["seed"], int) and meta["training_steps"] > 0
     assert meta["training_wall_seconds"] > 0 and meta["run_total_steps"] >= meta["training_steps"]
     assert meta["curriculum_complete"] is True and meta["deployed_kind"] == "curriculum_complete"
     assert meta["steps_to_curriculum_end"] <= meta["training_steps"]
 
 
-def test_pretrained_policy_steers_within_bounds():
-    policy = load_policy("pretrained")
-    assert policy.settings == "prop" and list(policy.feature_names) == list(feature_names("prop"))
-    obs = np.random.default_rng(0).normal(size=(64, 16)).astype(np.float32)
+def test_the_default_agent_is_the_lqr_plus_a_bounded_correction(plausible_observations):
+    from whipple_rl.control import load_lqr
+
+    meta = read_policy_metadata(PRETRAINED_PATH)
+    assert meta["residual_prior"] == "lqr" and "--residual-lqr" in meta["command"]
+    bound = meta["limit"]            # the correction's bound (rad)
+    assert 0 < bound < np.radians(70)
+    policy, lqr = load_policy("pretrained"), load_lqr("relcurv")
+    obs = plausible_observations("relcurv", 64, seed=5)
+    correction = policy(obs) - lqr(obs)
+    inside = np.abs(lqr(obs)) < np.radians(70) - bound      # where the sum is not clipped
+    assert np.all(np.abs(correction[inside]) <= bound + 1e-5)
+    assert np.std(correction) > 1e-4                         # it learned something
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_pretrained_policy_steers_within_bounds(name):
+    policy = load_policy(name)
+    settings = SETTINGS[name]
+    assert policy.settings == settings and list(policy.feature_names) == list(feature_names(settings))
+    obs = np.random.default_rng(0).normal(size=(64, len(feature_names(settings)))).astype(np.float32)
     act = np.asarray(policy(obs))
     assert act.shape[0] == 64 and np.all(np.abs(act) <= np.radians(70) + 1e-6)
     assert np.std(act) > 1e-3        # not a constant
@@ -40,13 +65,13 @@ def test_demo_rides_the_shipped_agent(tmp_path, capsys):
     assert not record["results"][0]["failed"]
 
 
-def test_a_symmetrised_shipped_agent_is_mirror_symmetric():
-    from whipple_rl.settings import mirror_signs
-
-    meta = read_policy_metadata(PRETRAINED_PATH)
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_a_symmetrised_shipped_agent_is_mirror_symmetric(name):
+    meta = read_policy_metadata(SHIPPED[name])
     if not meta.get("mirror_symmetrized"):
-        pytest.skip("the shipped agent is not symmetrised")
-    policy = load_policy("pretrained")
-    obs = np.random.default_rng(1).normal(size=(64, 16)).astype(np.float32)
-    signs = np.asarray(mirror_signs("prop"), dtype=np.float32)
+        pytest.skip(f"the shipped agent {name!r} is not symmetrised")
+    policy = load_policy(name)
+    settings = SETTINGS[name]
+    obs = np.random.default_rng(1).normal(size=(64, len(feature_names(settings)))).astype(np.float32)
+    signs = np.asarray(mirror_signs(settings), dtype=np.float32)
     np.testing.assert_allclose(policy(obs * signs), -policy(obs), atol=1e-6)

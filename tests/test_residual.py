@@ -20,29 +20,9 @@ from whipple_rl.trainers.residual import (ResidualAction, ResidualActor, Residua
 from whipple_rl.trainers.trainer import TrainConfig
 
 
-def _observations(settings: str, n: int = 64, seed: int = 0) -> np.ndarray:
-    """Plausible observations of ``settings``: small lean and steer, 2..7 m/s, a preview on an arc."""
-    rng = np.random.default_rng(seed)
-    names = feature_names(settings)
-    obs = np.zeros((n, len(names)))
-    speed = rng.uniform(2.0, 7.0, n)
-    values = {"roll": rng.normal(0, 0.05, n), "steer": rng.normal(0, 0.05, n),
-              "roll_rate": rng.normal(0, 0.3, n), "steer_rate": rng.normal(0, 0.5, n),
-              "speed": speed, "theta_F_rate": speed / 0.35, "yaw_x": np.ones(n)}
-    offset, heading, kappa = rng.normal(0, 0.1, n), rng.normal(0, 0.05, n), rng.uniform(-0.1, 0.1, n)
-    values["heading_error"], values["lateral_offset"] = heading, offset
-    for i in range(5):  # lateral position of the path points i * 0.4 s ahead, in the yaw frame
-        sigma = i * 0.4 * speed
-        values[f"t_P{i}"] = -offset + np.sin(-heading) * sigma + 0.5 * kappa * sigma ** 2
-        values[f"kappa_P{i}"] = kappa
-    for j, name in enumerate(names):
-        obs[:, j] = values.get(name, 0.0)
-    return obs
-
-
 @pytest.mark.parametrize("settings", ["prop", "relcurv", "alt1"])
-def test_lqr_module_gives_the_controllers_steering(settings):
-    obs = _observations(settings)
+def test_lqr_module_gives_the_controllers_steering(settings, plausible_observations):
+    obs = plausible_observations(settings)
     expected = load_lqr(settings)(obs)
     module = lqr_module(settings)
     got = module(torch.as_tensor(obs, dtype=torch.float32)).numpy()
@@ -51,9 +31,9 @@ def test_lqr_module_gives_the_controllers_steering(settings):
     np.testing.assert_allclose(got[:, 0], expected, atol=2e-5)
 
 
-def test_lqr_module_exports_and_clamps_unscheduled_speeds(tmp_path):
+def test_lqr_module_exports_and_clamps_unscheduled_speeds(plausible_observations):
     module = lqr_module("relcurv")
-    obs = torch.as_tensor(_observations("relcurv", 8), dtype=torch.float32)
+    obs = torch.as_tensor(plausible_observations("relcurv", 8), dtype=torch.float32)
     program = torch.export.export(module, (obs,))
     np.testing.assert_allclose(program.module()(obs).numpy(), module(obs).numpy(), atol=1e-6)
     fast = obs.clone()
@@ -107,8 +87,8 @@ def test_residual_action_clips_the_sum_and_checks_its_bound():
         check_residual("alt2", 20)
 
 
-def test_residual_actor_is_the_lqr_plus_the_correction():
-    obs = torch.as_tensor(_observations("relcurv", 16), dtype=torch.float32)
+def test_residual_actor_is_the_lqr_plus_the_correction(plausible_observations):
+    obs = torch.as_tensor(plausible_observations("relcurv", 16), dtype=torch.float32)
     correction = deterministic_actor(len(feature_names("relcurv")), (8, 8), limit=math.radians(20.0))
     actor = residual_actor(correction, "relcurv")
     expected = (lqr_module("relcurv")(obs) + correction(obs)).clamp(-math.radians(70), math.radians(70))
@@ -116,7 +96,7 @@ def test_residual_actor_is_the_lqr_plus_the_correction():
     assert isinstance(actor.prior, LQRModule)
 
 
-def test_deployed_record_of_a_residual_agent_loads_with_the_lqr():
+def test_deployed_record_of_a_residual_agent_loads_with_the_lqr(plausible_observations):
     n_obs = len(feature_names("relcurv"))
     net = deterministic_actor(n_obs, (8,), limit=math.radians(20.0)).net
     common = dict(n_obs=n_obs, hidden=(8,), limit=math.radians(20.0), settings="relcurv", preset="fast",
@@ -124,7 +104,7 @@ def test_deployed_record_of_a_residual_agent_loads_with_the_lqr():
     plain = deployed_module(deployed_record(net.state_dict(), **common))
     residual = deployed_module(deployed_record(net.state_dict(), **common, residual_prior="lqr"))
     assert isinstance(residual, ResidualActor) and not isinstance(plain, ResidualActor)
-    obs = torch.as_tensor(_observations("relcurv", 4), dtype=torch.float32)
+    obs = torch.as_tensor(plausible_observations("relcurv", 4), dtype=torch.float32)
     torch.testing.assert_close(residual(obs), (lqr_module("relcurv")(obs) + plain(obs)).clamp(-math.radians(70), math.radians(70)),
                                atol=1e-6, rtol=0)
     from whipple_rl.trainers.checkpoint import CheckpointError

@@ -42,9 +42,13 @@ def test_initial_actor_state_from_trainer_and_policy_files(tmp_path):
         got_pol, info_pol = ckpt.initial_actor_state(out)
         assert _same(got_pol, state), symmetrize
         assert info_pol["n_obs"] == 16
-    shipped, _ = ckpt.initial_actor_state("pretrained")    # the shipped agent fits the fast preset
+    shipped, _ = ckpt.initial_actor_state("pretrained-prop")   # the shipped agents fit the fast preset
     fresh = deterministic_actor(16, (128, 128), obs_scale=observation_scale("prop", 16)).net.state_dict()
     assert {k: v.shape for k, v in shipped.items()} == {k: v.shape for k, v in fresh.items()}
+    residual, info = ckpt.initial_actor_state("pretrained")    # the correction network of the residual agent
+    fresh = deterministic_actor(17, (128, 128), obs_scale=observation_scale("relcurv", 17)).net.state_dict()
+    assert {k: v.shape for k, v in residual.items()} == {k: v.shape for k, v in fresh.items()}
+    assert info["residual_prior"] == "lqr" and info["settings"] == "relcurv"
     (tmp_path / "notes.txt").write_text("hello")
     with pytest.raises(ckpt.CheckpointError, match="neither a trainer file"):
         ckpt.initial_actor_state(tmp_path / "notes.txt")

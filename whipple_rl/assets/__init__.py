@@ -1,8 +1,9 @@
 """The agents shipped with the library, by the policy-kind name that selects them.
 
-``"pretrained"`` is the library's default agent and ``"pretrained-prop"`` the agent of the paper's
-``prop`` setting; today both are the same file, ``pretrained.pt`` in this folder (a policy file of
-``whipple_rl.policy_file``). A later default agent can be another file: change its entry here.
+``"pretrained"`` is the library's default agent (``pretrained.pt``: a residual agent of the
+path-relative ``relcurv`` setting, the LQR baseline plus a learned correction) and
+``"pretrained-prop"`` the agent of the paper's ``prop`` setting (``pretrained-prop.pt``, for
+reproduction); both are policy files of ``whipple_rl.policy_file`` in this folder.
 This module imports nothing but ``pathlib``, so every layer may read it.
 """
 from __future__ import annotations
@@ -15,7 +16,7 @@ ASSETS_DIR = Path(__file__).resolve().parent
 #: shipped agent files by policy-kind name
 SHIPPED_AGENTS: dict[str, Path] = {
     "pretrained": ASSETS_DIR / "pretrained.pt",
-    "pretrained-prop": ASSETS_DIR / "pretrained.pt",
+    "pretrained-prop": ASSETS_DIR / "pretrained-prop.pt",
 }
 
 

@@ -133,9 +133,10 @@ def _load_file(spec: str, settings: str | None):
 
 #: every kind of policy spec, in the order load_policy tries them
 POLICY_KINDS: tuple[PolicyKind, ...] = (
-    PolicyKind("pretrained", "the shipped agent (whipple_rl/assets/pretrained.pt)", _load_shipped),
-    PolicyKind("pretrained-prop", "the shipped agent of the paper's prop setting (today the same file "
-               "as 'pretrained')", _load_shipped),
+    PolicyKind("pretrained", "the shipped agent (whipple_rl/assets/pretrained.pt: relcurv, the LQR plus a "
+               "learned correction)", _load_shipped),
+    PolicyKind("pretrained-prop", "the shipped agent of the paper's prop setting "
+               "(whipple_rl/assets/pretrained-prop.pt)", _load_shipped),
     PolicyKind("lqr", "the gain-scheduled LQR baseline (whipple_rl.control)", _load_baseline_kind, baseline=True),
     PolicyKind("RUN_DIR", "a run folder of 'whipple-rl train' (its policy.pt, else its checkpoints)",
                _load_run_folder, is_path=Path.is_dir),

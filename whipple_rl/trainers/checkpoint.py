@@ -228,7 +228,8 @@ def initial_actor_state(source: str | os.PathLike) -> tuple[dict, dict]:
     export`` from a trainer actor (a ``--symmetrize``d file gives the network inside it, not the
     symmetrised combination). Returns (state of the TanhNormal actor network: ``ObservationScale``
     "0.scale" and the MLP "1.*", with both outputs), info (source, steps, settings, n_obs where
-    known). Raises ``CheckpointError`` for anything else.
+    known, and ``residual_prior``: "lqr" for a residual agent's correction network). Raises
+    ``CheckpointError`` for anything else.
     """
     from whipple_rl.assets import SHIPPED_AGENTS
 
@@ -250,7 +251,7 @@ def initial_actor_state(source: str | os.PathLike) -> tuple[dict, dict]:
         data = None
     rec = _actor_record(data, data.get("format") if isinstance(data, dict) else None)
     if rec is not None:
-        info = {k: rec.get(k) for k in ("settings", "steps", "n_obs", "hidden", "seed")}
+        info = {k: rec.get(k) for k in ("settings", "steps", "n_obs", "hidden", "seed", "residual_prior")}
         return dict(rec["net_state"]), {**info, "source": str(path)}
     if zipfile.is_zipfile(path):
         from whipple_rl.policy_file import PolicyFormatError, exported_actor_net_state
@@ -259,7 +260,7 @@ def initial_actor_state(source: str | os.PathLike) -> tuple[dict, dict]:
             state, meta = exported_actor_net_state(path)
         except PolicyFormatError as exc:
             raise CheckpointError(f"--init-actor: {exc}") from exc
-        info = {k: meta.get(k) for k in ("settings", "steps", "n_obs", "seed")}
+        info = {k: meta.get(k) for k in ("settings", "steps", "n_obs", "seed", "residual_prior")}
         return state, {**info, "source": str(path)}
     raise CheckpointError(f"--init-actor: {str(path)!r} is neither a trainer file (deployed.pt, "
                           f"checkpoint.pt, validated snapshot) nor a policy file")

@@ -264,6 +264,10 @@ class Trainer:
         if info.get("settings") not in (None, self.cfg.settings):
             raise ckpt.CheckpointError(f"--init-actor {source!r} was trained with settings {info['settings']!r}, "
                                        f"not {self.cfg.settings!r}")
+        if bool(info.get("residual_prior")) != bool(self.cfg.residual_lqr_deg):
+            kind = "a residual agent's correction to the LQR" if info.get("residual_prior") else "an agent that steers alone"
+            raise ckpt.CheckpointError(f"--init-actor {source!r} is {kind}; train it on with"
+                                       f"{'' if info.get('residual_prior') else 'out'} --residual-lqr")
         own = self.sac.actor_net.state_dict()
         if set(state) != set(own) or any(tuple(state[k].shape) != tuple(v.shape) for k, v in own.items()):
             mine = {k: tuple(v.shape) for k, v in own.items()}
