@@ -57,10 +57,14 @@ print(name, policy.settings, len(policy.feature_names), "inputs:", policy.featur
 # %%
 obs = np.zeros(len(policy.feature_names), dtype=np.float32)
 names = policy.feature_names
-obs[names.index("yaw_x")] = 1.0          # heading along +x (q': yaw as [cos, sin])
-obs[names.index("theta_F_rate")] = 4.0 / 0.35   # 4 m/s on the front wheel of radius 0.35 m
-for i in range(5):
-    obs[names.index(f"t_P{i}")] = 0.05
+values = {"yaw_x": 1.0,                  # the paper's q': heading along +x (yaw as [cos, sin])
+          "theta_F_rate": 4.0 / 0.35,    # the paper's state: 4 m/s on the front wheel of radius 0.35 m
+          "speed": 4.0,                  # the path-relative settings (rel, relcurv) observe the speed
+          "lateral_offset": -0.05,       # ... and the offset from the path: 5 cm to its right
+          **{f"t_P{i}": 0.05 for i in range(5)}}
+for feature, value in values.items():
+    if feature in names:
+        obs[names.index(feature)] = value
 print("steering set angle (deg):", np.degrees(float(policy(obs))))
 
 # %% [markdown]
