@@ -330,9 +330,7 @@ def estimate_path(t: np.ndarray, spacing, use: PreviewUse = PreviewUse(), speed=
         return fit_preview(t, ds, use.points, use, speed)
     if speed is None:
         raise ValueError("PreviewUse(points=None) chooses the points by speed: pass speed")
-    v = np.abs(np.asarray(speed, dtype=float))
-    m = np.clip(np.ceil(v * use.horizon / ds - 1e-9), use.min_points, n).astype(int)
-    m = np.broadcast_to(m, t.shape[:-1])
+    m = np.broadcast_to(preview_points(use, np.abs(np.asarray(speed, dtype=float)) / ds, n), t.shape[:-1])
     out = None
     for k in np.unique(m):
         res = fit_preview(t, ds, int(k), use, speed)
@@ -343,6 +341,13 @@ def estimate_path(t: np.ndarray, spacing, use: PreviewUse = PreviewUse(), speed=
             for o, r in zip(out, res):
                 o[sel] = np.broadcast_to(r, o.shape)[sel]
     return tuple(o[()] if o.ndim == 0 else o for o in out)
+
+
+def preview_points(use: PreviewUse, rate, n: int):
+    """Points after t_P0 that the fit uses with ``PreviewUse(points=None)``: the fewest that reach
+    ``use.horizon`` seconds of travel, ceil(horizon * rate), clipped to [use.min_points, n]; ``rate``
+    = speed / preview spacing (1/s, scalar or array; 1 / 0.4 s with the velocity-scaled spacing)."""
+    return np.clip(np.ceil(np.asarray(rate, dtype=float) * use.horizon - 1e-9), use.min_points, n).astype(int)
 
 
 def fit_preview(t, ds, m: int, use: PreviewUse, speed=None, xp=np):

@@ -16,7 +16,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from whipple_rl.control.lqr import STEER_SET_LIMIT, LQRController, energy_speed, fit_preview
+from whipple_rl.control.lqr import STEER_SET_LIMIT, LQRController, energy_speed, fit_preview, preview_points
+from whipple_rl.settings import PREVIEW_TIME, get_settings
 
 
 class LQRModule(nn.Module):
@@ -28,15 +29,12 @@ class LQRModule(nn.Module):
 
     def __init__(self, controller: LQRController) -> None:
         super().__init__()
-        settings = controller._settings
+        settings = get_settings(controller.settings)
         if settings.preview_spacing != "velocity":
             raise ValueError(f"LQRModule needs the velocity-scaled preview spacing; settings "
                              f"{settings.name!r} space the preview {settings.preview_spacing!r} m apart")
-        if controller.preview.points is None:   # ceil(v horizon / (v 0.4 s)) does not depend on v
-            from whipple_rl.settings import PREVIEW_TIME
-
-            n = len(controller.layout.preview) - 1
-            points = int(min(max(-(-controller.preview.horizon // PREVIEW_TIME), controller.preview.min_points), n))
+        if controller.preview.points is None:   # with ds = v * 0.4 s the count does not depend on v
+            points = int(preview_points(controller.preview, 1.0 / PREVIEW_TIME, len(controller.layout.preview) - 1))
         else:
             points = int(controller.preview.points)
         self.points = points
@@ -56,8 +54,6 @@ class LQRModule(nn.Module):
         self.register_buffer("u_ss", torch.as_tensor(schedule.u_ss, **f64))
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        from whipple_rl.settings import PREVIEW_TIME
-
         obs = obs.to(torch.float64)
         get = {name: obs[..., i] for name, i in self.index.items()}
         measured = get["speed"] * self.speed_factor
