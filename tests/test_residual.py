@@ -15,7 +15,7 @@ from whipple_rl.settings import feature_names
 from whipple_rl.trainers.agent import deterministic_actor
 from whipple_rl.trainers.checkpoint import deployed_module, deployed_record
 from whipple_rl.trainers.collection import default_env_factory, run_env_factory
-from whipple_rl.trainers.residual import (ResidualAction, ResidualActor, ResidualEnvFactory, check_bound,
+from whipple_rl.trainers.residual import (ResidualAction, ResidualActor, ResidualEnvFactory, check_bound, check_penalty,
                                           check_residual, residual_actor)
 from whipple_rl.trainers.trainer import TrainConfig
 
@@ -124,3 +124,46 @@ def test_train_config_and_cli_choose_the_residual_factory():
     cfg = config_from_args(parser.parse_args(["--settings", "relcurv", "--residual-lqr", "15", "--total-steps", "10",
                                                   "--out", "unused"]))
     assert cfg.residual_lqr_deg == 15.0 and "--residual-lqr 15.0" in cfg.command
+
+
+def test_residual_penalty_lowers_the_reward_by_the_squared_correction():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plain = ResidualEnvFactory(default_env_factory, 20.0)("relcurv", seed=5)
+        penalised = ResidualEnvFactory(default_env_factory, 20.0, penalty=0.5)("relcurv", seed=5)
+    bound = math.radians(20.0)
+    corrections = torch.linspace(-bound, bound, 6)
+    rewards = []
+    for env in (plain, penalised):
+        td = env.reset()
+        out = []
+        for c in corrections:
+            td["action"] = c.reshape(1)
+            td = env.step(td)
+            out.append(float(td["next", "reward"]))
+            td = td["next"].exclude("reward", "done", "terminated", "truncated")
+        rewards.append(np.array(out))
+    expected = rewards[0] - 0.5 * (corrections.numpy() / bound) ** 2
+    np.testing.assert_allclose(rewards[1], expected, atol=1e-5)
+    assert rewards[1][0] < rewards[0][0] - 0.4   # the full bound costs w = 0.5
+
+
+def test_residual_penalty_is_checked_and_needs_a_residual_agent(tmp_path):
+    for bad in (-0.1, float("nan"), True, "1"):
+        with pytest.raises(ValueError, match="residual penalty"):
+            check_penalty(bad)
+        with pytest.raises(ValueError, match="residual penalty"):
+            ResidualAction(lambda o: 0.0, bound=0.3, penalty=bad)
+    from whipple_rl.trainers.trainer import train
+
+    with pytest.raises(ValueError, match="needs a residual agent"):
+        train(TrainConfig(settings="relcurv", residual_penalty=0.2, out_dir=str(tmp_path / "run"), progress=False))
+    assert not (tmp_path / "run").exists()   # refused before anything is written
+    from whipple_rl.trainers.cli import add_arguments, config_from_args
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    cfg = config_from_args(parser.parse_args(["--settings", "relcurv", "--residual-lqr", "20", "--residual-penalty",
+                                                  "0.3", "--total-steps", "10", "--out", "unused"]))
+    assert cfg.residual_penalty == 0.3 and "--residual-penalty 0.3" in cfg.command
+    assert run_env_factory(cfg).penalty == 0.3

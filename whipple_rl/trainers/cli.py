@@ -79,6 +79,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="residual agent: the agent learns a correction of at most DEG degrees to the LQR "
                              "baseline's steering set angle (the sum clipped to +-70 deg; trainers.residual); "
                              "the exported policy holds both (default: off, the agent steers alone)")
+    parser.add_argument("--residual-penalty", type=float, default=0.0, metavar="W",
+                        help="with --residual-lqr: lower each training step's reward by W * (correction / "
+                             "bound)^2, so that a correction must pay for itself in closeness (default 0)")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
     parser.add_argument("--workers", type=int, default=None, help="override the preset's env workers")
     parser.add_argument("--no-progress", action="store_true",
@@ -128,6 +131,7 @@ def config_from_args(args: argparse.Namespace):
                        randomization=randomization, val_helper=args.validation_helper == "on",
                        val_speeds=args.validation_speeds, speed_sampling=args.speed_sampling,
                        actor_average=args.actor_average, residual_lqr_deg=args.residual_lqr,
+                       residual_penalty=args.residual_penalty,
                        command=_command_line(args), **extra)
 
 
@@ -181,6 +185,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--actor-average", repr(args.actor_average)]
     if args.residual_lqr is not None:
         parts += ["--residual-lqr", repr(args.residual_lqr)]
+    if args.residual_penalty:
+        parts += ["--residual-penalty", repr(args.residual_penalty)]
     if args.checkpoint_every != 25_000:
         parts += ["--checkpoint-every", str(args.checkpoint_every)]
     if args.workers is not None:

@@ -43,13 +43,13 @@ def default_env_factory(settings: str, seed: int | None = None, **kwargs):
 
 def run_env_factory(cfg):
     """The env factory of a run's ``TrainConfig``: ``cfg.env_factory`` (default ``default_env_factory``),
-    wrapped in ``residual.ResidualEnvFactory`` when ``cfg.residual_lqr_deg`` is set."""
+    wrapped in ``residual.ResidualEnvFactory`` (with ``cfg.residual_penalty``) when ``cfg.residual_lqr_deg`` is set."""
     factory = cfg.env_factory or default_env_factory
     if cfg.residual_lqr_deg is None:
         return factory
     from .residual import ResidualEnvFactory
 
-    return ResidualEnvFactory(factory, float(cfg.residual_lqr_deg))
+    return ResidualEnvFactory(factory, float(cfg.residual_lqr_deg), float(cfg.residual_penalty))
 
 
 def _in_main_thread() -> bool:

@@ -12,6 +12,11 @@ is a :class:`ResidualActor`, the same sum as one torch module (``LQRModule`` + t
 so every command rides it like any other policy of its settings. A correction of 0 is the LQR, so
 the agent starts as a rider that already follows the path and learns where the linear design
 falls short (residual policy learning: Johannink et al. 2019, Silver et al. 2018).
+
+With ``TrainConfig.residual_penalty = w`` (``--residual-penalty w``) each training step's reward is
+lowered by ``w * (correction / bound)^2``: a correction has to buy that much closeness to the path,
+so where the LQR is already as good as it gets the agent learns to leave it alone. 0 (the default):
+the reward of the settings unchanged.
 """
 from __future__ import annotations
 
@@ -30,6 +35,8 @@ from .agent import STEER_LIMIT
 
 #: the prior of a residual agent (the name stored in the deployed record)
 RESIDUAL_PRIOR = "lqr"
+#: the entry of the env's step input (after ``ResidualAction``) that holds the agent's correction (rad)
+CORRECTION_KEY = "residual_correction"
 
 
 def check_bound(bound_deg) -> float:
@@ -37,6 +44,14 @@ def check_bound(bound_deg) -> float:
     if isinstance(bound_deg, bool) or not isinstance(bound_deg, (int, float)) or not 0 < float(bound_deg) <= 140:
         raise ValueError(f"the residual bound must be a number of degrees in (0, 140], got {bound_deg!r}")
     return float(bound_deg)
+
+
+def check_penalty(penalty) -> float:
+    """``penalty`` (reward per squared unit correction) as a finite float >= 0; ``ValueError`` otherwise."""
+    if isinstance(penalty, bool) or not isinstance(penalty, (int, float)) or not math.isfinite(penalty) \
+            or penalty < 0:
+        raise ValueError(f"the residual penalty must be a finite number >= 0, got {penalty!r}")
+    return float(penalty)
 
 
 def check_residual(settings, bound_deg) -> float:
@@ -55,16 +70,18 @@ class ResidualAction(Transform):
     ``prior``: a policy (numpy obs [..., n_obs] -> steering set angle [...] in rad, e.g.
     ``whipple_rl.control.load_lqr(settings)``) called on the transformed ``observation``; ``bound``
     (rad): the correction's bound, which becomes the env's action spec; ``limit`` (rad): the steering
-    set angle's bound. The rollout keeps the correction under "action".
+    set angle's bound. The rollout keeps the correction under "action". ``penalty`` w >= 0: the
+    step's ``reward`` is lowered by ``w * (correction / bound)^2`` (0: unchanged).
     """
 
-    def __init__(self, prior: Callable, bound: float, limit: float = STEER_LIMIT) -> None:
+    def __init__(self, prior: Callable, bound: float, limit: float = STEER_LIMIT, penalty: float = 0.0) -> None:
         super().__init__(in_keys_inv=["action"], out_keys_inv=["action"])
         if not 0 < bound <= 2 * limit:
             raise ValueError(f"bound must be in (0, {2 * limit}] rad, got {bound!r}")
         self.prior = prior
         self.bound = float(bound)
         self.limit = float(limit)
+        self.penalty = check_penalty(penalty)
 
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action")
@@ -73,7 +90,15 @@ class ResidualAction(Transform):
             warnings.simplefilter("ignore", RuntimeWarning)
             prior = self.prior(obs.detach().cpu().numpy())
         prior = torch.as_tensor(prior, dtype=action.dtype).reshape(action.shape)
+        if self.penalty:   # the env's step sees the sum as "action": keep the correction for _step
+            tensordict.set(CORRECTION_KEY, action)
         return tensordict.set("action", (prior + action).clamp(-self.limit, self.limit))
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        if self.penalty:   # ``tensordict`` is the step's input after _inv_call
+            cost = self.penalty * (tensordict.get(CORRECTION_KEY) / self.bound).square()
+            next_tensordict.set("reward", next_tensordict.get("reward") - cost.to(next_tensordict.get("reward").dtype))
+        return next_tensordict
 
     def transform_action_spec(self, action_spec):
         action_spec["action"] = Bounded(-self.bound, self.bound, shape=action_spec["action"].shape,
@@ -84,11 +109,13 @@ class ResidualAction(Transform):
 @dataclass(frozen=True)
 class ResidualEnvFactory:
     """An env factory (``factory(settings, seed=..., **kwargs)``) whose envs take the correction of a
-    residual agent: ``base``'s env with ``ResidualAction(load_lqr(settings), radians(bound_deg))``
-    appended. Picklable when ``base`` is (the collector's workers build their envs with it)."""
+    residual agent: ``base``'s env with ``ResidualAction(load_lqr(settings), radians(bound_deg),
+    penalty=penalty)`` appended. Picklable when ``base`` is (the collector's workers build their envs
+    with it)."""
 
     base: Callable
     bound_deg: float
+    penalty: float = 0.0
 
     def __call__(self, settings, seed=None, **kwargs):
         from whipple_rl.control import load_lqr
@@ -96,7 +123,7 @@ class ResidualEnvFactory:
         env = self.base(settings, seed=seed, **kwargs)
         # clamp: in a crash the observed speed leaves the schedule (the wheel can even turn backwards)
         prior = load_lqr(settings, out_of_range="clamp")
-        env.append_transform(ResidualAction(prior, math.radians(check_bound(self.bound_deg))))
+        env.append_transform(ResidualAction(prior, math.radians(check_bound(self.bound_deg)), penalty=self.penalty))
         return env
 
 

@@ -40,7 +40,7 @@ from .collection import REPLAY_KEYS, Collection, run_env_factory, sigint, worker
 from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, validation_success
 from .presets import PRESETS, Preset
 from .randomization import DomainRandomization
-from .residual import RESIDUAL_PRIOR, check_residual
+from .residual import RESIDUAL_PRIOR, check_penalty, check_residual
 from .validation import VALIDATION_SPEEDS, ValidationHelper, better_fallback, ride_ranges, validation_errors
 
 EXIT_OK, EXIT_ERROR, EXIT_NAN = 0, 2, 3
@@ -105,6 +105,8 @@ class TrainConfig:
     residual_lqr_deg: float | None = None  # the agent learns a correction of at most this many deg to the
                                        # LQR baseline's steering set angle (trainers.residual); None: the
                                        # agent steers alone (the paper's)
+    residual_penalty: float = 0.0      # a residual agent's training reward is lowered by this times
+                                       # (correction / bound)^2 per step (trainers.residual); 0: unchanged
     actor_average: float | None = None  # judge and ship an exponential moving average of the actor's weights
                                        # (decay per actor update, e.g. 0.999: about the last 1000 updates)
                                        # instead of the latest actor; collection still uses the latest.
@@ -171,6 +173,8 @@ class Trainer:
         self._resume_data = None
         if cfg.residual_lqr_deg is not None:
             check_residual(cfg.settings, cfg.residual_lqr_deg)
+        if check_penalty(cfg.residual_penalty) and cfg.residual_lqr_deg is None:
+            raise ValueError("residual_penalty needs a residual agent (residual_lqr_deg, --residual-lqr)")
         if cfg.resume:
             self._resume_data = ckpt.load_checkpoint(ck_path, cfg.settings, p.to_dict())
             saved = self._resume_data.get("residual_lqr_deg")
@@ -178,6 +182,11 @@ class Trainer:
                 raise ckpt.CheckpointError(
                     f"{str(ck_path)!r} was trained with residual_lqr_deg={saved!r}, not {cfg.residual_lqr_deg!r}; "
                     f"resume with the same --residual-lqr or choose another --out")
+            saved = float(self._resume_data.get("residual_penalty", 0.0))
+            if saved != float(cfg.residual_penalty):
+                raise ckpt.CheckpointError(
+                    f"{str(ck_path)!r} was trained with residual_penalty={saved!r}, not {cfg.residual_penalty!r}; "
+                    f"resume with the same --residual-penalty or choose another --out")
         elif ck_path.exists():
             raise ckpt.CheckpointError(f"{str(self.out)!r} already holds a run ({ckpt.CHECKPOINT_NAME}); "
                                        f"pass --resume to continue it or choose another --out")
@@ -439,6 +448,7 @@ class Trainer:
             "randomization": None if self.cfg.randomization is None else self.cfg.randomization.to_dict(),
             "actor_average": None if self.actor_average is None else self.actor_average.state_dict(),
             "residual_lqr_deg": self.cfg.residual_lqr_deg,
+            "residual_penalty": float(self.cfg.residual_penalty),
         }
         if self.cfg.save_buffer:
             ckpt.save_buffer_atomic(self.rb, self.out / "buffer")
@@ -467,7 +477,7 @@ class Trainer:
             "randomization": None if self.cfg.randomization is None else self.cfg.randomization.to_dict(),
             "start": getattr(self, "start_info", None), "critic_warmup": int(self.cfg.critic_warmup),
             "actor_lr": self.cfg.actor_lr, "actor_average": self.cfg.actor_average,
-            "residual_lqr_deg": self.cfg.residual_lqr_deg,
+            "residual_lqr_deg": self.cfg.residual_lqr_deg, "residual_penalty": float(self.cfg.residual_penalty),
             "validation_gap": int(self.cfg.min_gap), "validation_gap_after_curriculum": self.cfg.min_gap_complete,
             "validation_speeds": self.cfg.val_speeds, "speed_sampling": self.cfg.speed_sampling,
             "steps": self.steps, "updates": self.updates, "episodes": self.episodes,
@@ -729,6 +739,7 @@ class Trainer:
             meta["randomization"] = self.cfg.randomization.to_dict()
         if self.cfg.residual_lqr_deg:
             meta["residual_lqr_deg"] = self.cfg.residual_lqr_deg
+            meta["residual_penalty"] = float(self.cfg.residual_penalty)
         try:
             ckpt.export_deployed(self._deployed_for_export(), self.cfg.settings, self.out / "policy.pt", meta)
         except Exception as exc:  # export problems must not lose the run
