@@ -15,8 +15,9 @@ from whipple_rl.settings import feature_names
 from whipple_rl.trainers.agent import deterministic_actor
 from whipple_rl.trainers.checkpoint import deployed_module, deployed_record
 from whipple_rl.trainers.collection import default_env_factory, run_env_factory
-from whipple_rl.trainers.residual import (ResidualAction, ResidualActor, ResidualEnvFactory, check_bound, check_penalty,
-                                          check_residual, residual_actor)
+from whipple_rl.trainers.residual import (SPEED_REF, ResidualAction, ResidualActor, ResidualEnvFactory, check_bound,
+                                          check_penalty, check_residual, check_speed_power, residual_actor,
+                                          speed_index, speed_scale)
 from whipple_rl.trainers.trainer import TrainConfig
 
 
@@ -167,3 +168,110 @@ def test_residual_penalty_is_checked_and_needs_a_residual_agent(tmp_path):
                                                   "0.3", "--total-steps", "10", "--out", "unused"]))
     assert cfg.residual_penalty == 0.3 and "--residual-penalty 0.3" in cfg.command
     assert run_env_factory(cfg).penalty == 0.3
+
+
+def test_speed_scale_is_a_power_of_the_speed_over_7_m_s():
+    v = torch.tensor([-1.0, 0.0, 2.0, 3.5, 7.0, 9.0])
+    torch.testing.assert_close(speed_scale(v, 2.0), torch.tensor([0.0, 0.0, (2 / 7) ** 2, 0.25, 1.0, 1.0]))
+    torch.testing.assert_close(speed_scale(v, 0.0), torch.ones(6))
+    assert SPEED_REF == 7.0
+    for bad in (-1.0, 9.0, float("inf"), True, "2"):
+        with pytest.raises(ValueError, match="speed power"):
+            check_speed_power(bad)
+    assert speed_index("relcurv") == feature_names("relcurv").index("speed")
+    with pytest.raises(ValueError, match="observed speed.*'prop'"):
+        speed_index("prop")
+
+
+def test_speed_scheduled_residual_env_applies_the_scaled_correction():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = ResidualEnvFactory(default_env_factory, 20.0, speed_power=2.0)("relcurv", seed=3)
+    lqr = load_lqr("relcurv")
+    at = feature_names("relcurv").index("speed")
+    for speed in (2.0, 7.0):
+        td = env.reset({"speed": speed}) if False else env.reset()
+        obs = td["observation"].numpy()
+        td["action"] = torch.full((1,), 0.2)
+        applied = float(env.transform[-1].inv(td.clone())["action"])
+        scale = min(1.0, max(0.0, float(obs[at])) / 7.0) ** 2
+        assert scale < 0.95                                    # the schedule is active at this ride's speed
+        assert applied == pytest.approx(float(lqr(obs)) + scale * 0.2, abs=1e-6)
+    roll = env.rollout(10, policy=lambda td: td.set("action", torch.full((1,), -0.05)))
+    assert torch.allclose(roll["action"], torch.full_like(roll["action"], -0.05))   # the unscaled correction is stored
+
+
+def test_speed_scheduled_residual_actor_and_deployed_record(plausible_observations):
+    obs = torch.as_tensor(plausible_observations("relcurv", 16), dtype=torch.float32)
+    n_obs = len(feature_names("relcurv"))
+    correction = deterministic_actor(n_obs, (8, 8), limit=math.radians(20.0))
+    actor = residual_actor(correction, "relcurv", speed_power=2.0)
+    scale = speed_scale(obs[:, speed_index("relcurv"):][:, :1], 2.0)
+    assert float(scale.min()) < 0.9
+    expected = (lqr_module("relcurv")(obs) + scale * correction(obs)).clamp(-math.radians(70), math.radians(70))
+    torch.testing.assert_close(actor(obs), expected)
+    with pytest.raises(ValueError, match="speed_at"):
+        ResidualActor(lqr_module("relcurv"), correction, speed_power=1.0)
+    common = dict(n_obs=n_obs, hidden=(8, 8), limit=math.radians(20.0), settings="relcurv", preset="fast",
+                  steps=1, seed=0, deployed_kind="best", curriculum_complete=False, validation_error=None,
+                  residual_prior="lqr")
+    record = deployed_record(correction.net.state_dict(), **common, residual_speed_power=2.0)
+    torch.testing.assert_close(deployed_module(record)(obs), expected, atol=1e-6, rtol=0)
+    old = deployed_record(correction.net.state_dict(), **common)
+    del old["residual_speed_power"]                       # a record written before the schedule existed
+    assert deployed_module(old).speed_power == 0.0
+
+
+def test_residual_speed_power_is_checked_and_needs_a_residual_agent_with_a_speed(tmp_path):
+    from whipple_rl.trainers.trainer import train
+
+    with pytest.raises(ValueError, match="needs a residual agent"):
+        train(TrainConfig(settings="relcurv", residual_speed_power=2.0, out_dir=str(tmp_path / "a"), progress=False))
+    with pytest.raises(ValueError, match="speed power"):
+        train(TrainConfig(settings="relcurv", residual_lqr_deg=20, residual_speed_power=-1.0,
+                          out_dir=str(tmp_path / "b"), progress=False))
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    from whipple_rl.trainers.cli import add_arguments, config_from_args
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    cfg = config_from_args(parser.parse_args(["--settings", "relcurv", "--residual-lqr", "20", "--residual-speed-power",
+                                                  "2", "--total-steps", "10", "--out", "unused"]))
+    assert cfg.residual_speed_power == 2.0 and "--residual-speed-power 2.0" in cfg.command
+    assert run_env_factory(cfg).speed_power == 2.0
+
+
+def test_export_reschedules_a_shipped_residual_agent(tmp_path, plausible_observations):
+    from whipple_rl.assets import SHIPPED_AGENTS
+    from whipple_rl.explain.cli_export import export_run
+    from whipple_rl.policy_file import load_policy_file
+
+    if not SHIPPED_AGENTS["pretrained"].is_file():
+        pytest.skip("no shipped agent")
+    path, meta = export_run("pretrained", tmp_path / "s.pt", speed_power=2.0)
+    assert meta["residual_speed_power"] == 2.0 and meta["trained_residual_speed_power"] == 0.0
+    assert meta["source"] == "pretrained" and meta["training_steps"] == read_meta_steps()
+    obs = torch.as_tensor(plausible_observations("relcurv", 16), dtype=torch.float32)
+    at = speed_index("relcurv")
+    obs = torch.cat([0.05 * obs[:, :at], obs[:, at:at + 1], 0.05 * obs[:, at + 1:]], dim=1)   # small errors
+    scheduled = load_policy_file(path).module(obs)
+    same, _ = export_run("pretrained", tmp_path / "u.pt")
+    unscheduled = load_policy_file(same).module(obs)
+    lqr = lqr_module("relcurv")(obs)
+    scale = speed_scale(obs[:, speed_index("relcurv"):][:, :1], 2.0)
+    free = unscheduled.abs() < math.radians(70) - 1e-3        # rows where the full correction is not clipped
+    assert int(free.sum()) >= 8
+    torch.testing.assert_close(scheduled[free], (lqr + scale * (unscheduled - lqr)).clamp(-1.2217305, 1.2217305)[free],
+                               atol=1e-5, rtol=0)
+    with pytest.raises(ValueError, match="pass --out"):
+        export_run("pretrained")
+    if SHIPPED_AGENTS["pretrained-prop"].is_file():
+        with pytest.raises(ValueError, match="not a residual agent"):
+            export_run("pretrained-prop", tmp_path / "p.pt", speed_power=2.0)
+
+
+def read_meta_steps():
+    from whipple_rl.assets import SHIPPED_AGENTS
+    from whipple_rl.policy_file import read_policy_metadata
+
+    return read_policy_metadata(SHIPPED_AGENTS["pretrained"])["training_steps"]

@@ -1,6 +1,7 @@
 """``whipple-rl export``: a trained run (or checkpoint) -> one self-contained policy file.
 
     whipple-rl export RUN_DIR_OR_CHECKPOINT --out policy.pt
+    whipple-rl export pretrained --residual-speed-power 2 --symmetrize --out scheduled.pt
 """
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ import sys
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("source", help="a run folder or a checkpoint file written by 'whipple-rl train'")
+    parser.add_argument("source", help="a run folder or a checkpoint file written by 'whipple-rl train', or a "
+                                       "policy file exported from one (a file, 'pretrained', 'pretrained-prop')")
     parser.add_argument("--out", default=None, help="policy file to write (default: SOURCE/policy.pt for a run folder)")
     parser.add_argument("--settings", default=None, help="settings name (default: the run's own)")
     parser.add_argument("--meta", action="append", default=[], metavar="KEY=VALUE",
@@ -17,6 +19,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--symmetrize", action="store_true",
                         help="export the mirror-symmetrised actor (a(obs) - a(mirror(obs))) / 2 "
                              "(whipple_rl.evaluation.symmetry)")
+    parser.add_argument("--residual-speed-power", type=float, default=None, metavar="P",
+                        help="a residual agent only: schedule its correction on the speed, min(1, v / 7 m/s)^P "
+                             "times itself (whipple_rl.trainers.residual; 0: unscheduled; default: as trained)")
 
 
 def parse_meta(items) -> dict:
@@ -60,11 +65,21 @@ def _run_summary(source) -> dict:
     return {new: s[old] for old, new in keep.items() if s.get(old) is not None}
 
 
-def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=False):
+#: metadata of a policy file that a new export writes anew (not carried over from a policy-file source)
+_WRITTEN_ANEW = ("format", "format_version", "feature_names", "n_obs", "mirror_symmetrized", "library_version",
+                 "torch_version", "machine", "action_low", "action_high", "action_unit", "source")
+
+
+def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=False, speed_power=None):
     """Export the deployed actor of ``source`` to ``out``; returns (path, metadata).
 
-    symmetrize: write the mirror-symmetrised actor instead (``evaluation.symmetry.SymmetrizedActor``);
-    the metadata then says ``mirror_symmetrized: true``.
+    source: a run folder, a trainer file (``deployed.pt``, ``checkpoint.pt``, a validated snapshot), or
+    a policy file exported from a trainer actor (a path, ``"pretrained"``, ``"pretrained-prop"``:
+    its network is exported anew). symmetrize: write the mirror-symmetrised actor instead
+    (``evaluation.symmetry.SymmetrizedActor``); the metadata then says ``mirror_symmetrized: true``.
+    speed_power: for a residual agent, the exponent of its correction's speed schedule
+    (``trainers.residual.speed_scale``; None: as trained); the metadata records it as
+    ``residual_speed_power`` (and the trained one as ``trained_residual_speed_power`` when it differs).
 
     The metadata holds the deployed record (settings, seed, steps of the deployed actor, validation
     error), what the run's summary.json says (command, training wall seconds and steps, steps to
@@ -72,14 +87,36 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
     """
     from pathlib import Path
 
+    from whipple_rl.assets import SHIPPED_AGENTS
     from whipple_rl.policy_file import export_policy, read_policy_metadata
-    from whipple_rl.trainers.checkpoint import load_deterministic_actor
+    from whipple_rl.trainers.checkpoint import CheckpointError, deployed_module, load_actor_record, policy_file_record
 
-    source = Path(source)
+    name = str(source).strip().lower()
+    source = SHIPPED_AGENTS[name] if name in SHIPPED_AGENTS else Path(source)
     if not source.exists():
-        raise FileNotFoundError(f"{str(source)!r} does not exist (expected a run folder or a checkpoint file)")
-    module, info = load_deterministic_actor(source)
-    info = dict(info or {})
+        raise FileNotFoundError(f"{str(source)!r} does not exist (expected a run folder, a checkpoint or a policy file)")
+    earlier = {}   # a policy file's own metadata (command, selection, ...): the network stays the same
+    try:
+        record, _ = load_actor_record(source)
+    except CheckpointError:
+        try:
+            record = policy_file_record(source)
+        except CheckpointError as exc:
+            raise ValueError(f"{str(source)!r} is neither a trainer file nor a policy file exported from a trainer "
+                             f"actor ({exc})") from None
+        if out is None:
+            raise ValueError(f"{str(source)!r} is a policy file: pass --out for the file to write")
+        earlier = {k: v for k, v in read_policy_metadata(source).items() if k not in _WRITTEN_ANEW}
+    info = {**earlier, **{k: v for k, v in record.items() if k not in ("net_state", "format", "version")}}
+    if speed_power is not None:
+        if not record.get("residual_prior"):
+            raise ValueError(f"--residual-speed-power: {str(source)!r} is not a residual agent (no residual_prior)")
+        trained = float(record.get("residual_speed_power") or 0.0)
+        record = {**record, "residual_speed_power": float(speed_power)}
+        info["residual_speed_power"] = float(speed_power)
+        if trained != float(speed_power):
+            info["trained_residual_speed_power"] = trained
+    module = deployed_module(record)
     settings_name = settings or info.get("settings")
     if not settings_name:
         raise ValueError(f"{str(source)!r}: the checkpoint names no settings; pass --settings")
@@ -88,7 +125,7 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
     meta = {k: v for k, v in info.items() if isinstance(v, (str, int, float, bool, type(None), list, dict))}
     meta.update(_run_summary(source))
     meta.update(extra_meta or {})
-    meta["source"] = str(source)
+    meta["source"] = name if name in SHIPPED_AGENTS else str(source)
     if symmetrize:
         from whipple_rl.evaluation.symmetry import SymmetrizedActor
         from whipple_rl.settings import mirror_signs
@@ -102,7 +139,7 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
 def run(args) -> int:
     try:
         path, meta = export_run(args.source, args.out, args.settings, parse_meta(args.meta),
-                                symmetrize=args.symmetrize)
+                                symmetrize=args.symmetrize, speed_power=args.residual_speed_power)
     except (ValueError, FileNotFoundError, ImportError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

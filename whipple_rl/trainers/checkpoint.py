@@ -137,15 +137,17 @@ def load_checkpoint(path: str | os.PathLike, settings: str | None = None,
 
 def deployed_record(net_state: dict, *, n_obs: int, hidden: tuple[int, ...], limit: float, settings: str,
                     preset: str, steps: int, seed: int, deployed_kind: str, curriculum_complete: bool,
-                    validation_error: float | None, residual_prior: str | None = None) -> dict:
+                    validation_error: float | None, residual_prior: str | None = None,
+                    residual_speed_power: float = 0.0) -> dict:
     """The content of ``deployed.pt``. ``residual_prior``: "lqr" for a residual agent (the network is
-    the correction to the LQR's steering, ``limit`` its bound: ``trainers.residual``), else None."""
+    the correction to the LQR's steering, ``limit`` its bound: ``trainers.residual``), else None;
+    ``residual_speed_power``: the exponent of its correction's speed schedule (0: none)."""
     return {"format": DEPLOYED_FORMAT, "version": VERSION, "net_state": net_state, "n_obs": int(n_obs),
             "hidden": [int(h) for h in hidden], "limit": float(limit), "settings": settings,
             "preset": preset, "steps": int(steps), "seed": int(seed), "deployed_kind": deployed_kind,
             "curriculum_complete": bool(curriculum_complete),
             "validation_error": None if validation_error is None else float(validation_error),
-            "residual_prior": residual_prior}
+            "residual_prior": residual_prior, "residual_speed_power": float(residual_speed_power)}
 
 
 def deployed_module(record: dict) -> torch.nn.Module:
@@ -161,7 +163,7 @@ def deployed_module(record: dict) -> torch.nn.Module:
 
     if prior != RESIDUAL_PRIOR:
         raise CheckpointError(f"unknown residual prior {prior!r} (known: {RESIDUAL_PRIOR!r})")
-    return residual_actor(module, record["settings"])
+    return residual_actor(module, record["settings"], float(record.get("residual_speed_power") or 0.0))
 
 
 def _run_file(path: Path) -> Path:
@@ -181,19 +183,13 @@ def _actor_record(data, fmt) -> dict | None:
     return None
 
 
-def load_deterministic_actor(run_dir_or_checkpoint: str | os.PathLike) -> tuple[torch.nn.Module, dict]:
-    """The deployed deterministic actor of a run and its metadata.
-
-    Accepts a run DIR (uses ``deployed.pt``, else the current actor of ``checkpoint.pt``), a
-    ``deployed.pt`` file or a ``checkpoint.pt`` file. The module maps float32 observations
-    [..., n_obs] to the steering set angle [..., 1] in rad: limit * tanh(loc), limit = 70 deg (a
-    residual agent: the LQR's steering plus the network's correction, ``deployed_module``).
-    The dict holds settings, preset, steps, seed, n_obs, deployed_kind, curriculum_complete,
-    validation_error, residual_prior.
-    """
-    path = _run_file(Path(run_dir_or_checkpoint))
+def load_actor_record(run_dir_or_file: str | os.PathLike) -> tuple[dict, Path]:
+    """The deployed record of a run DIR (``deployed.pt``, else the current actor of ``checkpoint.pt``),
+    a ``deployed.pt``, validated snapshot or ``checkpoint.pt`` file, and the file it came from.
+    ``CheckpointError`` for anything else."""
+    path = _run_file(Path(run_dir_or_file))
     if not path.exists():
-        raise CheckpointError(f"no deployed actor or checkpoint at {str(run_dir_or_checkpoint)!r}")
+        raise CheckpointError(f"no deployed actor or checkpoint at {str(run_dir_or_file)!r}")
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
         fmt = data.get("format") if isinstance(data, dict) else None
@@ -202,10 +198,45 @@ def load_deterministic_actor(run_dir_or_checkpoint: str | os.PathLike) -> tuple[
     rec = _actor_record(data, fmt)
     if rec is None:
         raise CheckpointError(f"{str(path)!r} is neither a deployed actor nor a checkpoint")
+    return rec, path
+
+
+def load_deterministic_actor(run_dir_or_checkpoint: str | os.PathLike) -> tuple[torch.nn.Module, dict]:
+    """The deployed deterministic actor of a run and its metadata.
+
+    Accepts a run DIR (uses ``deployed.pt``, else the current actor of ``checkpoint.pt``), a
+    ``deployed.pt`` file or a ``checkpoint.pt`` file. The module maps float32 observations
+    [..., n_obs] to the steering set angle [..., 1] in rad: limit * tanh(loc), limit = 70 deg (a
+    residual agent: the LQR's steering plus the network's correction, ``deployed_module``).
+    The dict holds settings, preset, steps, seed, n_obs, deployed_kind, curriculum_complete,
+    validation_error, residual_prior, residual_speed_power.
+    """
+    rec, path = load_actor_record(run_dir_or_checkpoint)
     module = deployed_module(rec)
     meta = {k: v for k, v in rec.items() if k not in ("net_state", "format", "version")}
     meta["source"] = str(path)
     return module, meta
+
+
+def policy_file_record(source: str | os.PathLike) -> dict:
+    """A deployed record (the content of ``deployed.pt``) rebuilt from a policy file exported from a
+    trainer actor: a shipped agent's name (``"pretrained"``, ``"pretrained-prop"``) or a file written
+    by ``whipple-rl export`` (with or without ``--symmetrize``: the network inside, not the
+    symmetrised combination). Its network comes from the file, the rest from the file's metadata.
+    ``CheckpointError`` for a file without a trainer network."""
+    from whipple_rl.policy_file import read_policy_metadata
+
+    state, info = initial_actor_state(source)
+    try:
+        meta = read_policy_metadata(info["source"])
+    except Exception as exc:
+        raise CheckpointError(f"{str(source)!r} is not a policy file ({type(exc).__name__}: {exc})") from exc
+    return deployed_record(state, n_obs=int(meta["n_obs"]), hidden=tuple(meta["hidden"]), limit=float(meta["limit"]),
+                           settings=str(meta["settings"]), preset=meta.get("preset"), steps=int(meta.get("steps") or 0),
+                           seed=int(meta.get("seed") or 0), deployed_kind=str(meta.get("deployed_kind") or "exported"),
+                           curriculum_complete=bool(meta.get("curriculum_complete")),
+                           validation_error=meta.get("validation_error"), residual_prior=meta.get("residual_prior"),
+                           residual_speed_power=float(meta.get("residual_speed_power") or 0.0))
 
 
 def export_deployed(record: dict, settings: str, path: str | os.PathLike, metadata: dict | None = None) -> Path:

@@ -82,6 +82,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--residual-penalty", type=float, default=0.0, metavar="W",
                         help="with --residual-lqr: lower each training step's reward by W * (correction / "
                              "bound)^2, so that a correction must pay for itself in closeness (default 0)")
+    parser.add_argument("--residual-speed-power", type=float, default=0.0, metavar="P",
+                        help="with --residual-lqr: apply the correction as min(1, v / 7 m/s)^P times itself, "
+                             "its authority scheduled on the speed like the LQR's gains (default 0: the "
+                             "same bound at every speed; needs settings that observe the speed)")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
     parser.add_argument("--workers", type=int, default=None, help="override the preset's env workers")
     parser.add_argument("--no-progress", action="store_true",
@@ -131,7 +135,7 @@ def config_from_args(args: argparse.Namespace):
                        randomization=randomization, val_helper=args.validation_helper == "on",
                        val_speeds=args.validation_speeds, speed_sampling=args.speed_sampling,
                        actor_average=args.actor_average, residual_lqr_deg=args.residual_lqr,
-                       residual_penalty=args.residual_penalty,
+                       residual_penalty=args.residual_penalty, residual_speed_power=args.residual_speed_power,
                        command=_command_line(args), **extra)
 
 
@@ -187,6 +191,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--residual-lqr", repr(args.residual_lqr)]
     if args.residual_penalty:
         parts += ["--residual-penalty", repr(args.residual_penalty)]
+    if args.residual_speed_power:
+        parts += ["--residual-speed-power", repr(args.residual_speed_power)]
     if args.checkpoint_every != 25_000:
         parts += ["--checkpoint-every", str(args.checkpoint_every)]
     if args.workers is not None:

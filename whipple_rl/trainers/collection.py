@@ -43,13 +43,15 @@ def default_env_factory(settings: str, seed: int | None = None, **kwargs):
 
 def run_env_factory(cfg):
     """The env factory of a run's ``TrainConfig``: ``cfg.env_factory`` (default ``default_env_factory``),
-    wrapped in ``residual.ResidualEnvFactory`` (with ``cfg.residual_penalty``) when ``cfg.residual_lqr_deg`` is set."""
+    wrapped in ``residual.ResidualEnvFactory`` (with ``cfg.residual_penalty`` and ``cfg.residual_speed_power``)
+    when ``cfg.residual_lqr_deg`` is set."""
     factory = cfg.env_factory or default_env_factory
     if cfg.residual_lqr_deg is None:
         return factory
     from .residual import ResidualEnvFactory
 
-    return ResidualEnvFactory(factory, float(cfg.residual_lqr_deg), float(cfg.residual_penalty))
+    return ResidualEnvFactory(factory, float(cfg.residual_lqr_deg), float(cfg.residual_penalty),
+                              float(cfg.residual_speed_power))
 
 
 def _in_main_thread() -> bool:

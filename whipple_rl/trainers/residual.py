@@ -17,6 +17,14 @@ With ``TrainConfig.residual_penalty = w`` (``--residual-penalty w``) each traini
 lowered by ``w * (correction / bound)^2``: a correction has to buy that much closeness to the path,
 so where the LQR is already as good as it gets the agent learns to leave it alone. 0 (the default):
 the reward of the settings unchanged.
+
+With ``TrainConfig.residual_speed_power = p`` (``--residual-speed-power p``) the correction's
+authority is scheduled on the speed, as the LQR's gains are: the network's correction c is applied
+as ``speed_scale(v, p) * c`` with ``speed_scale(v, p) = min(1, v / 7 m/s) ** p`` (v the observed
+speed, 7 m/s the top of the paper's range), so at 2 m/s and p = 2 at most 8 % of the bound. Where the
+LQR is already close (slow riding) a network's small errors then cost little; at 7 m/s the full
+bound is available. 0 (the default): the same bound at every speed. It needs settings whose
+observation holds ``"speed"`` (``rel``, ``relcurv``, ...).
 """
 from __future__ import annotations
 
@@ -37,6 +45,36 @@ from .agent import STEER_LIMIT
 RESIDUAL_PRIOR = "lqr"
 #: the entry of the env's step input (after ``ResidualAction``) that holds the agent's correction (rad)
 CORRECTION_KEY = "residual_correction"
+#: the speed (m/s) from which a speed-scheduled correction has its full bound
+SPEED_REF = 7.0
+#: the observation feature the speed schedule reads (m/s)
+SPEED_FEATURE = "speed"
+
+
+def speed_scale(speed: torch.Tensor, power: float) -> torch.Tensor:
+    """The share of the correction applied at ``speed`` (m/s, a tensor): ``min(1, max(0, v) / SPEED_REF) ** power``
+    (1 everywhere for power 0)."""
+    return (speed.clamp(min=0.0) / SPEED_REF).clamp(max=1.0) ** float(power)
+
+
+def speed_index(settings) -> int:
+    """Index of the observed speed in the observation of ``settings``; ``ValueError`` naming the layout
+    when it has none (the speed schedule needs it)."""
+    from whipple_rl.settings import feature_names
+
+    names = feature_names(settings)
+    if SPEED_FEATURE not in names:
+        raise ValueError(f"a speed-scheduled correction needs the observed speed, but the observation of "
+                         f"{settings!r} is {', '.join(names)} (use rel, relcurv or other settings with 'speed')")
+    return names.index(SPEED_FEATURE)
+
+
+def check_speed_power(power) -> float:
+    """``power`` (exponent of the speed schedule) as a finite float in [0, 8]; ``ValueError`` otherwise."""
+    if isinstance(power, bool) or not isinstance(power, (int, float)) or not math.isfinite(power) \
+            or not 0 <= power <= 8:
+        raise ValueError(f"the residual speed power must be a number in [0, 8], got {power!r}")
+    return float(power)
 
 
 def check_bound(bound_deg) -> float:
@@ -71,10 +109,13 @@ class ResidualAction(Transform):
     ``whipple_rl.control.load_lqr(settings)``) called on the transformed ``observation``; ``bound``
     (rad): the correction's bound, which becomes the env's action spec; ``limit`` (rad): the steering
     set angle's bound. The rollout keeps the correction under "action". ``penalty`` w >= 0: the
-    step's ``reward`` is lowered by ``w * (correction / bound)^2`` (0: unchanged).
+    step's ``reward`` is lowered by ``w * (correction / bound)^2`` (0: unchanged). ``speed_power`` p
+    with ``speed_at`` (the index of the speed in the observation): the correction is applied as
+    ``speed_scale(v, p) * correction`` (p = 0: as it is).
     """
 
-    def __init__(self, prior: Callable, bound: float, limit: float = STEER_LIMIT, penalty: float = 0.0) -> None:
+    def __init__(self, prior: Callable, bound: float, limit: float = STEER_LIMIT, penalty: float = 0.0,
+                 speed_power: float = 0.0, speed_at: int | None = None) -> None:
         super().__init__(in_keys_inv=["action"], out_keys_inv=["action"])
         if not 0 < bound <= 2 * limit:
             raise ValueError(f"bound must be in (0, {2 * limit}] rad, got {bound!r}")
@@ -82,6 +123,10 @@ class ResidualAction(Transform):
         self.bound = float(bound)
         self.limit = float(limit)
         self.penalty = check_penalty(penalty)
+        self.speed_power = check_speed_power(speed_power)
+        if self.speed_power and speed_at is None:
+            raise ValueError("a speed-scheduled correction needs speed_at, the index of the speed in the observation")
+        self.speed_at = speed_at
 
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action")
@@ -92,6 +137,8 @@ class ResidualAction(Transform):
         prior = torch.as_tensor(prior, dtype=action.dtype).reshape(action.shape)
         if self.penalty:   # the env's step sees the sum as "action": keep the correction for _step
             tensordict.set(CORRECTION_KEY, action)
+        if self.speed_power:
+            action = action * speed_scale(obs[..., self.speed_at:self.speed_at + 1], self.speed_power).to(action.dtype)
         return tensordict.set("action", (prior + action).clamp(-self.limit, self.limit))
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
@@ -110,12 +157,13 @@ class ResidualAction(Transform):
 class ResidualEnvFactory:
     """An env factory (``factory(settings, seed=..., **kwargs)``) whose envs take the correction of a
     residual agent: ``base``'s env with ``ResidualAction(load_lqr(settings), radians(bound_deg),
-    penalty=penalty)`` appended. Picklable when ``base`` is (the collector's workers build their envs
-    with it)."""
+    penalty=penalty, speed_power=speed_power)`` appended. Picklable when ``base`` is (the collector's
+    workers build their envs with it)."""
 
     base: Callable
     bound_deg: float
     penalty: float = 0.0
+    speed_power: float = 0.0
 
     def __call__(self, settings, seed=None, **kwargs):
         from whipple_rl.control import load_lqr
@@ -123,27 +171,41 @@ class ResidualEnvFactory:
         env = self.base(settings, seed=seed, **kwargs)
         # clamp: in a crash the observed speed leaves the schedule (the wheel can even turn backwards)
         prior = load_lqr(settings, out_of_range="clamp")
-        env.append_transform(ResidualAction(prior, math.radians(check_bound(self.bound_deg)), penalty=self.penalty))
+        at = speed_index(settings) if self.speed_power else None
+        env.append_transform(ResidualAction(prior, math.radians(check_bound(self.bound_deg)), penalty=self.penalty,
+                                            speed_power=self.speed_power, speed_at=at))
         return env
 
 
 class ResidualActor(nn.Module):
-    """obs [..., n_obs] (float32) -> clip(prior(obs) + correction(obs), -limit, limit) [..., 1] (rad):
+    """obs [..., n_obs] (float32) -> clip(prior(obs) + s * correction(obs), -limit, limit) [..., 1] (rad):
     the deployed residual agent, ``prior`` an ``LQRModule`` and ``correction`` the trained actor
-    (both torch modules mapping obs to [..., 1] rad)."""
+    (both torch modules mapping obs to [..., 1] rad); s = ``speed_scale(obs[..., speed_at], speed_power)``
+    (1 for ``speed_power`` 0)."""
 
-    def __init__(self, prior: nn.Module, correction: nn.Module, limit: float = STEER_LIMIT) -> None:
+    def __init__(self, prior: nn.Module, correction: nn.Module, limit: float = STEER_LIMIT,
+                 speed_power: float = 0.0, speed_at: int | None = None) -> None:
         super().__init__()
         self.prior = prior
         self.correction = correction
         self.limit = float(limit)
+        self.speed_power = check_speed_power(speed_power)
+        if self.speed_power and speed_at is None:
+            raise ValueError("a speed-scheduled correction needs speed_at, the index of the speed in the observation")
+        self.speed_at = speed_at
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return (self.prior(obs) + self.correction(obs)).clamp(-self.limit, self.limit)
+        correction = self.correction(obs)
+        if self.speed_power:
+            correction = correction * speed_scale(obs[..., self.speed_at:self.speed_at + 1], self.speed_power)
+        return (self.prior(obs) + correction).clamp(-self.limit, self.limit)
 
 
-def residual_actor(correction: nn.Module, settings: str) -> ResidualActor:
-    """The deployed residual agent of ``settings``: the LQR baseline as a module plus ``correction``."""
+def residual_actor(correction: nn.Module, settings: str, speed_power: float = 0.0) -> ResidualActor:
+    """The deployed residual agent of ``settings``: the LQR baseline as a module plus ``correction``,
+    scheduled on the speed with ``speed_power`` (0: not scheduled)."""
     from whipple_rl.control.lqr_module import lqr_module
 
-    return ResidualActor(lqr_module(settings), correction).eval().requires_grad_(False)
+    at = speed_index(settings) if check_speed_power(speed_power) else None
+    return ResidualActor(lqr_module(settings), correction, speed_power=speed_power,
+                         speed_at=at).eval().requires_grad_(False)

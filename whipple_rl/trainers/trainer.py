@@ -40,7 +40,7 @@ from .collection import REPLAY_KEYS, Collection, run_env_factory, sigint, worker
 from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, validation_success
 from .presets import PRESETS, Preset
 from .randomization import DomainRandomization
-from .residual import RESIDUAL_PRIOR, check_penalty, check_residual
+from .residual import RESIDUAL_PRIOR, check_penalty, check_residual, check_speed_power, speed_index
 from .validation import VALIDATION_SPEEDS, ValidationHelper, better_fallback, ride_ranges, validation_errors
 
 EXIT_OK, EXIT_ERROR, EXIT_NAN = 0, 2, 3
@@ -107,6 +107,8 @@ class TrainConfig:
                                        # agent steers alone (the paper's)
     residual_penalty: float = 0.0      # a residual agent's training reward is lowered by this times
                                        # (correction / bound)^2 per step (trainers.residual); 0: unchanged
+    residual_speed_power: float = 0.0  # a residual agent's correction is applied as min(1, v / 7 m/s)^p
+                                       # times itself (trainers.residual.speed_scale); 0: not scheduled
     actor_average: float | None = None  # judge and ship an exponential moving average of the actor's weights
                                        # (decay per actor update, e.g. 0.999: about the last 1000 updates)
                                        # instead of the latest actor; collection still uses the latest.
@@ -175,18 +177,19 @@ class Trainer:
             check_residual(cfg.settings, cfg.residual_lqr_deg)
         if check_penalty(cfg.residual_penalty) and cfg.residual_lqr_deg is None:
             raise ValueError("residual_penalty needs a residual agent (residual_lqr_deg, --residual-lqr)")
+        if check_speed_power(cfg.residual_speed_power):
+            if cfg.residual_lqr_deg is None:
+                raise ValueError("residual_speed_power needs a residual agent (residual_lqr_deg, --residual-lqr)")
+            speed_index(cfg.settings)   # ValueError naming the layout without a speed
         if cfg.resume:
             self._resume_data = ckpt.load_checkpoint(ck_path, cfg.settings, p.to_dict())
-            saved = self._resume_data.get("residual_lqr_deg")
-            if saved != cfg.residual_lqr_deg:
-                raise ckpt.CheckpointError(
-                    f"{str(ck_path)!r} was trained with residual_lqr_deg={saved!r}, not {cfg.residual_lqr_deg!r}; "
-                    f"resume with the same --residual-lqr or choose another --out")
-            saved = float(self._resume_data.get("residual_penalty", 0.0))
-            if saved != float(cfg.residual_penalty):
-                raise ckpt.CheckpointError(
-                    f"{str(ck_path)!r} was trained with residual_penalty={saved!r}, not {cfg.residual_penalty!r}; "
-                    f"resume with the same --residual-penalty or choose another --out")
+            for field, flag, default in (("residual_lqr_deg", "--residual-lqr", None),
+                                         ("residual_penalty", "--residual-penalty", 0.0),
+                                         ("residual_speed_power", "--residual-speed-power", 0.0)):
+                saved, asked = self._resume_data.get(field, default), getattr(cfg, field)
+                if saved != asked and not (default is not None and float(saved) == float(asked)):
+                    raise ckpt.CheckpointError(f"{str(ck_path)!r} was trained with {field}={saved!r}, not {asked!r}; "
+                                               f"resume with the same {flag} or choose another --out")
         elif ck_path.exists():
             raise ckpt.CheckpointError(f"{str(self.out)!r} already holds a run ({ckpt.CHECKPOINT_NAME}); "
                                        f"pass --resume to continue it or choose another --out")
@@ -383,7 +386,8 @@ class Trainer:
                                     limit=self.limit, settings=self.cfg.settings, preset=self.preset.name,
                                     steps=steps, seed=self.cfg.seed, deployed_kind=kind,
                                     curriculum_complete=complete, validation_error=error,
-                                    residual_prior=RESIDUAL_PRIOR if self.cfg.residual_lqr_deg else None)
+                                    residual_prior=RESIDUAL_PRIOR if self.cfg.residual_lqr_deg else None,
+                                    residual_speed_power=self.cfg.residual_speed_power)
 
     def _params_finite(self) -> bool:
         return all(torch.isfinite(v).all() for v in self.sac.loss.state_dict().values()
@@ -449,6 +453,7 @@ class Trainer:
             "actor_average": None if self.actor_average is None else self.actor_average.state_dict(),
             "residual_lqr_deg": self.cfg.residual_lqr_deg,
             "residual_penalty": float(self.cfg.residual_penalty),
+            "residual_speed_power": float(self.cfg.residual_speed_power),
         }
         if self.cfg.save_buffer:
             ckpt.save_buffer_atomic(self.rb, self.out / "buffer")
@@ -478,6 +483,7 @@ class Trainer:
             "start": getattr(self, "start_info", None), "critic_warmup": int(self.cfg.critic_warmup),
             "actor_lr": self.cfg.actor_lr, "actor_average": self.cfg.actor_average,
             "residual_lqr_deg": self.cfg.residual_lqr_deg, "residual_penalty": float(self.cfg.residual_penalty),
+            "residual_speed_power": float(self.cfg.residual_speed_power),
             "validation_gap": int(self.cfg.min_gap), "validation_gap_after_curriculum": self.cfg.min_gap_complete,
             "validation_speeds": self.cfg.val_speeds, "speed_sampling": self.cfg.speed_sampling,
             "steps": self.steps, "updates": self.updates, "episodes": self.episodes,
