@@ -1,7 +1,7 @@
 """The agents shipped in whipple_rl/assets: real files, their metadata, and a short ride.
 
 ``pretrained.pt`` is the default agent (``relcurv``, a residual agent: the LQR plus a learned
-correction); ``pretrained-prop.pt`` the agent of the paper's ``prop`` setting."""
+correction, scheduled on the speed); ``pretrained-prop.pt`` the agent of the paper's ``prop`` setting."""
 import json
 
 import numpy as np
@@ -42,6 +42,13 @@ def test_the_default_agent_is_the_lqr_plus_a_bounded_correction(plausible_observ
     inside = np.abs(lqr(obs)) < np.radians(70) - bound      # where the sum is not clipped
     assert np.all(np.abs(correction[inside]) <= bound + 1e-5)
     assert np.std(correction) > 1e-4                         # it learned something
+    # the correction's authority is scheduled on the observed speed: min(1, v / 7 m/s)^P of the bound
+    power = meta["residual_speed_power"]
+    assert power == 2.0
+    speed = obs[:, feature_names("relcurv").index("speed")]
+    scale = np.clip(np.maximum(speed, 0.0) / 7.0, 0.0, 1.0) ** power
+    assert scale.min() < 0.5
+    assert np.all(np.abs(correction[inside]) <= scale[inside] * bound + 1e-5)
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
