@@ -160,12 +160,7 @@ def test_residual_penalty_is_checked_and_needs_a_residual_agent(tmp_path):
     with pytest.raises(ValueError, match="needs a residual agent"):
         train(TrainConfig(settings="relcurv", residual_penalty=0.2, out_dir=str(tmp_path / "run"), progress=False))
     assert not (tmp_path / "run").exists()   # refused before anything is written
-    from whipple_rl.trainers.cli import add_arguments, config_from_args
-
-    parser = argparse.ArgumentParser()
-    add_arguments(parser)
-    cfg = config_from_args(parser.parse_args(["--settings", "relcurv", "--residual-lqr", "20", "--residual-penalty",
-                                                  "0.3", "--total-steps", "10", "--out", "unused"]))
+    cfg = train_config_of("--residual-lqr", "20", "--residual-penalty", "0.3")
     assert cfg.residual_penalty == 0.3 and "--residual-penalty 0.3" in cfg.command
     assert run_env_factory(cfg).penalty == 0.3
 
@@ -231,12 +226,7 @@ def test_residual_speed_power_is_checked_and_needs_a_residual_agent_with_a_speed
         train(TrainConfig(settings="relcurv", residual_lqr_deg=20, residual_speed_power=-1.0,
                           out_dir=str(tmp_path / "b"), progress=False))
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
-    from whipple_rl.trainers.cli import add_arguments, config_from_args
-
-    parser = argparse.ArgumentParser()
-    add_arguments(parser)
-    cfg = config_from_args(parser.parse_args(["--settings", "relcurv", "--residual-lqr", "20", "--residual-speed-power",
-                                                  "2", "--total-steps", "10", "--out", "unused"]))
+    cfg = train_config_of("--residual-lqr", "20", "--residual-speed-power", "2")
     assert cfg.residual_speed_power == 2.0 and "--residual-speed-power 2.0" in cfg.command
     assert run_env_factory(cfg).speed_power == 2.0
 
@@ -275,3 +265,12 @@ def read_meta_steps():
     from whipple_rl.policy_file import read_policy_metadata
 
     return read_policy_metadata(SHIPPED_AGENTS["pretrained"])["training_steps"]
+
+
+def train_config_of(*flags):
+    """The TrainConfig that ``whipple-rl train --settings relcurv FLAGS`` makes (no run started)."""
+    from whipple_rl.trainers.cli import add_arguments, config_from_args
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    return config_from_args(parser.parse_args(["--settings", "relcurv", *flags, "--total-steps", "10", "--out", "unused"]))
