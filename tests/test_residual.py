@@ -234,25 +234,28 @@ def test_residual_speed_power_is_checked_and_needs_a_residual_agent_with_a_speed
 def test_export_reschedules_a_shipped_residual_agent(tmp_path, plausible_observations):
     from whipple_rl.assets import SHIPPED_AGENTS
     from whipple_rl.explain.cli_export import export_run
-    from whipple_rl.policy_file import load_policy_file
+    from whipple_rl.policy_file import load_policy_file, read_policy_metadata
 
     if not SHIPPED_AGENTS["pretrained"].is_file():
         pytest.skip("no shipped agent")
-    path, meta = export_run("pretrained", tmp_path / "s.pt", speed_power=2.0)
-    assert meta["residual_speed_power"] == 2.0 and meta["trained_residual_speed_power"] == 0.0
+    shipped = float(read_policy_metadata(SHIPPED_AGENTS["pretrained"]).get("residual_speed_power") or 0.0)
+    plain, meta = export_run("pretrained", tmp_path / "u.pt", speed_power=0.0)
+    assert meta["residual_speed_power"] == 0.0 and "trained_residual_speed_power" not in meta   # trained so
     assert meta["source"] == "pretrained" and meta["training_steps"] == read_meta_steps()
+    scheduled, meta = export_run(plain, tmp_path / "s.pt", speed_power=2.0)
+    assert meta["residual_speed_power"] == 2.0 and meta["trained_residual_speed_power"] == 0.0
+    as_trained, meta = export_run("pretrained", tmp_path / "a.pt")
+    assert meta["residual_speed_power"] == shipped == 2.0 and meta["trained_residual_speed_power"] == 0.0
     obs = torch.as_tensor(plausible_observations("relcurv", 16), dtype=torch.float32)
     at = speed_index("relcurv")
     obs = torch.cat([0.05 * obs[:, :at], obs[:, at:at + 1], 0.05 * obs[:, at + 1:]], dim=1)   # small errors
-    scheduled = load_policy_file(path).module(obs)
-    same, _ = export_run("pretrained", tmp_path / "u.pt")
-    unscheduled = load_policy_file(same).module(obs)
+    unscheduled = load_policy_file(plain).module(obs)
     lqr = lqr_module("relcurv")(obs)
-    scale = speed_scale(obs[:, speed_index("relcurv"):][:, :1], 2.0)
+    scale = speed_scale(obs[:, at:at + 1], 2.0)
     free = unscheduled.abs() < math.radians(70) - 1e-3        # rows where the full correction is not clipped
-    assert int(free.sum()) >= 8
-    torch.testing.assert_close(scheduled[free], (lqr + scale * (unscheduled - lqr)).clamp(-1.2217305, 1.2217305)[free],
-                               atol=1e-5, rtol=0)
+    assert int(free.sum()) >= 8 and float(scale.min()) < 0.9
+    expected = (lqr + scale * (unscheduled - lqr)).clamp(-1.2217305, 1.2217305)
+    torch.testing.assert_close(load_policy_file(scheduled).module(obs)[free], expected[free], atol=1e-5, rtol=0)
     with pytest.raises(ValueError, match="pass --out"):
         export_run("pretrained")
     if SHIPPED_AGENTS["pretrained-prop"].is_file():

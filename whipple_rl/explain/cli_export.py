@@ -111,7 +111,8 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
     if speed_power is not None:
         if not record.get("residual_prior"):
             raise ValueError(f"--residual-speed-power: {str(source)!r} is not a residual agent (no residual_prior)")
-        trained = float(record.get("residual_speed_power") or 0.0)
+        # the power the network was trained with: a rescheduled file says so, a trainer record is as trained
+        trained = float(info.pop("trained_residual_speed_power", record.get("residual_speed_power") or 0.0))
         record = {**record, "residual_speed_power": float(speed_power)}
         info["residual_speed_power"] = float(speed_power)
         if trained != float(speed_power):
