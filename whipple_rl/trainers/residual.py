@@ -77,6 +77,21 @@ def check_speed_power(power) -> float:
     return float(power)
 
 
+def _check_schedule(speed_power, speed_at: int | None) -> float:
+    """The checked power of a speed schedule that reads the speed at index ``speed_at`` of the observation."""
+    power = check_speed_power(speed_power)
+    if power and speed_at is None:
+        raise ValueError("a speed-scheduled correction needs speed_at, the index of the speed in the observation")
+    return power
+
+
+def _scheduled(correction: torch.Tensor, obs: torch.Tensor, power: float, speed_at: int | None) -> torch.Tensor:
+    """``correction`` (rad) times ``speed_scale`` of the speed ``obs[..., speed_at]``; as it is for power 0."""
+    if not power:
+        return correction
+    return correction * speed_scale(obs[..., speed_at:speed_at + 1], power).to(correction.dtype)
+
+
 def check_bound(bound_deg) -> float:
     """``bound_deg`` (deg) as a float in (0, 140]; ``ValueError`` otherwise."""
     if isinstance(bound_deg, bool) or not isinstance(bound_deg, (int, float)) or not 0 < float(bound_deg) <= 140:
@@ -123,9 +138,7 @@ class ResidualAction(Transform):
         self.bound = float(bound)
         self.limit = float(limit)
         self.penalty = check_penalty(penalty)
-        self.speed_power = check_speed_power(speed_power)
-        if self.speed_power and speed_at is None:
-            raise ValueError("a speed-scheduled correction needs speed_at, the index of the speed in the observation")
+        self.speed_power = _check_schedule(speed_power, speed_at)
         self.speed_at = speed_at
 
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -137,8 +150,7 @@ class ResidualAction(Transform):
         prior = torch.as_tensor(prior, dtype=action.dtype).reshape(action.shape)
         if self.penalty:   # the env's step sees the sum as "action": keep the correction for _step
             tensordict.set(CORRECTION_KEY, action)
-        if self.speed_power:
-            action = action * speed_scale(obs[..., self.speed_at:self.speed_at + 1], self.speed_power).to(action.dtype)
+        action = _scheduled(action, obs, self.speed_power, self.speed_at)
         return tensordict.set("action", (prior + action).clamp(-self.limit, self.limit))
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
@@ -189,15 +201,11 @@ class ResidualActor(nn.Module):
         self.prior = prior
         self.correction = correction
         self.limit = float(limit)
-        self.speed_power = check_speed_power(speed_power)
-        if self.speed_power and speed_at is None:
-            raise ValueError("a speed-scheduled correction needs speed_at, the index of the speed in the observation")
+        self.speed_power = _check_schedule(speed_power, speed_at)
         self.speed_at = speed_at
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        correction = self.correction(obs)
-        if self.speed_power:
-            correction = correction * speed_scale(obs[..., self.speed_at:self.speed_at + 1], self.speed_power)
+        correction = _scheduled(self.correction(obs), obs, self.speed_power, self.speed_at)
         return (self.prior(obs) + correction).clamp(-self.limit, self.limit)
 
 

@@ -187,7 +187,7 @@ class Trainer:
                                          ("residual_penalty", "--residual-penalty", 0.0),
                                          ("residual_speed_power", "--residual-speed-power", 0.0)):
                 saved, asked = self._resume_data.get(field, default), getattr(cfg, field)
-                if saved != asked and not (default is not None and float(saved) == float(asked)):
+                if saved != asked:
                     raise ckpt.CheckpointError(f"{str(ck_path)!r} was trained with {field}={saved!r}, not {asked!r}; "
                                                f"resume with the same {flag} or choose another --out")
         elif ck_path.exists():
