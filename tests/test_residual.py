@@ -277,3 +277,21 @@ def train_config_of(*flags):
     parser = argparse.ArgumentParser()
     add_arguments(parser)
     return config_from_args(parser.parse_args(["--settings", "relcurv", *flags, "--total-steps", "10", "--out", "unused"]))
+
+
+def test_a_residual_run_records_its_schedule_and_resume_refuses_another(tmp_path):
+    from whipple_rl.trainers.checkpoint import CheckpointError, load_actor_record
+    from whipple_rl.trainers.standin import standin_config
+    from whipple_rl.trainers.trainer import train
+
+    common = dict(settings="relcurv", residual_lqr_deg=20, export=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = train(standin_config(tmp_path, total_steps=300, residual_speed_power=2.0, **common))
+    assert result.status == "done" and result.summary["residual_speed_power"] == 2.0
+    record, _ = load_actor_record(tmp_path)
+    assert record["residual_speed_power"] == 2.0 and deployed_module(record).speed_power == 2.0
+    for changed, flag in ((dict(residual_speed_power=0.0), "--residual-speed-power"),
+                          (dict(residual_speed_power=2.0, residual_penalty=0.5), "--residual-penalty")):
+        with pytest.raises(CheckpointError, match=f"resume with the same {flag}"):
+            train(standin_config(tmp_path, total_steps=400, resume=True, **common, **changed))
