@@ -1,6 +1,7 @@
 """The learning benchmark: train seeds under a budget, then judge their agents against the paper.
 
-    python benchmarks/learning.py --settings prop --preset fast --seeds 0,1,2 --minutes 60 --out lb
+    python benchmarks/learning.py --seeds 0,1,2 --minutes 60 --out lb   # whipple-rl train's default recipe
+    python benchmarks/learning.py --recipe paper --seeds 0,1,2 --minutes 60 --out lb-paper   # the paper's
     python benchmarks/learning.py ... --keep-validated      # also find the first agent at the paper's level
     python benchmarks/learning.py ... --quick               # 3 speeds, 1 random ride: a check, not a result
     python benchmarks/learning.py ... --preset-arg utd=0.5 --train-arg min_gap_complete=10000
@@ -94,11 +95,14 @@ def parse_overrides(items: list[str] | None, cls, flag: str, reserved: dict | No
     return out
 
 
-def build_preset(name: str, changes: dict):
-    """The preset ``name`` with ``changes`` (``ValueError`` listing the valid presets / bad values)."""
+def build_preset(name: str, changes: dict, recipe=None):
+    """The preset ``name`` with the critic choice of ``recipe`` (a ``trainers.recipes.Recipe``, if
+    given), then ``changes`` (``ValueError`` listing the valid presets / bad values)."""
     from whipple_rl.trainers.presets import get_preset
 
     preset = get_preset(name)
+    if recipe is not None:
+        preset = recipe.apply_to(preset)
     if changes:
         preset = preset.with_(**changes)
     return preset
@@ -309,7 +313,11 @@ def write_results(out: Path, records: list, plan, config: dict, baseline: dict |
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python benchmarks/learning.py", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--settings", default="prop", help="settings name (any whipple_rl.settings.get_settings accepts)")
+    p.add_argument("--recipe", default=None,
+                   help="what the seeds train unless --settings, --train-arg or --preset-arg say otherwise: "
+                        "residual (the default of 'whipple-rl train') or paper (trainers.recipes)")
+    p.add_argument("--settings", default=None,
+                   help="settings name (any whipple_rl.settings.get_settings accepts; default: the recipe's)")
     p.add_argument("--preset", default="fast", help="training preset (whipple_rl.trainers.presets)")
     p.add_argument("--seeds", default="0,1,2", help="seeds: 0,1,2 or a range 0:3 (default 0,1,2)")
     budget = p.add_mutually_exclusive_group(required=True)
@@ -345,13 +353,20 @@ def main(argv: list[str] | None = None) -> int:
         from whipple_rl.evaluation.learning import EvaluationPlan, check_budget, run_record
         from whipple_rl.settings import get_settings
 
-        get_settings(args.settings)            # ValueError listing the valid settings
-        seeds = parse_seeds(args.seeds)
         from whipple_rl.trainers.presets import Preset
+        from whipple_rl.trainers.recipes import DEFAULT_RECIPE, get_recipe
         from whipple_rl.trainers.trainer import TrainConfig
 
-        preset = build_preset(args.preset, parse_overrides(args.preset_arg, Preset, "--preset-arg", {"name": "--preset"}))
-        train_args = parse_overrides(args.train_arg, TrainConfig, "--train-arg", RESERVED_TRAIN_FIELDS)
+        recipe = get_recipe(args.recipe or ("paper" if args.standin_env else DEFAULT_RECIPE))
+        args.recipe = recipe.name
+        if args.settings is None:
+            args.settings = recipe.settings
+        get_settings(args.settings)            # ValueError listing the valid settings
+        seeds = parse_seeds(args.seeds)
+        preset = build_preset(args.preset, parse_overrides(args.preset_arg, Preset, "--preset-arg",
+                                                           {"name": "--preset"}), recipe)
+        train_args = {**{k: v for k, v in recipe.train_fields().items() if k != "settings"},
+                      **parse_overrides(args.train_arg, TrainConfig, "--train-arg", RESERVED_TRAIN_FIELDS)}
         TrainConfig(**train_args)              # a bad value fails here, before any training
         defaults = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
         get = lambda k: train_args.get(k, defaults[k])   # noqa: E731
@@ -373,7 +388,7 @@ def main(argv: list[str] | None = None) -> int:
     plan = EvaluationPlan.quick(args.symmetrize) if args.quick else EvaluationPlan.paper(args.symmetrize)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    config = {"command": args.command, "settings": args.settings, "preset": preset.to_dict(), "seeds": seeds,
+    config = {"command": args.command, "recipe": args.recipe, "settings": args.settings, "preset": preset.to_dict(), "seeds": seeds,
               "budget": budget, "train_args": {k: (list(v) if isinstance(v, tuple) else v)
                                                for k, v in train_args.items()},
               "keep_validated": bool(args.keep_validated), "save_buffer": not args.no_save_buffer}

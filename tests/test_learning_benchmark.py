@@ -209,6 +209,34 @@ def test_a_run_stopped_before_its_budget_stops_the_benchmark(tmp_path, monkeypat
         cli.train_seed(_Args(), 0, PRESETS["fast"], {}, {"minutes": 5, "max_steps": 10**6}, tmp_path / "r")
 
 
+def test_seeds_train_whipple_rl_trains_default_recipe_unless_told(tmp_path, monkeypatch):
+    """Without --recipe the seeds train the residual recipe (relcurv, 20 deg, LayerNorm critics, the
+    helper); --recipe paper trains prop alone; --settings and --train-arg override the recipe."""
+    from whipple_rl.trainers import trainer as trainer_module
+
+    seen = []
+
+    def fake_train(cfg, callbacks=None):
+        seen.append(cfg)
+        return trainer_module.TrainResult("done", 0, _fake_run(Path(cfg.out_dir), steps=cfg.total_steps))
+
+    monkeypatch.setattr(trainer_module, "train", fake_train)
+    assert cli.main(["--seeds", "0", "--steps", "20000", "--no-eval", "--out", str(tmp_path / "a")]) == 0
+    cfg = seen[-1]
+    assert (cfg.settings, cfg.residual_lqr_deg, cfg.preset.critic_layer_norm, cfg.val_helper) == \
+        ("relcurv", 20.0, True, True)
+    assert (tmp_path / "a" / "relcurv-fast-s0").is_dir()
+    assert cli.main(["--recipe", "paper", "--seeds", "0", "--steps", "20000", "--no-eval",
+                     "--out", str(tmp_path / "b")]) == 0
+    cfg = seen[-1]
+    assert (cfg.settings, cfg.residual_lqr_deg, cfg.preset.critic_layer_norm, cfg.val_helper) == \
+        ("prop", None, False, False)
+    assert cli.main(["--settings", "rel", "--train-arg", "residual_lqr_deg=10", "--seeds", "0", "--steps",
+                     "20000", "--no-eval", "--out", str(tmp_path / "c")]) == 0
+    assert (seen[-1].settings, seen[-1].residual_lqr_deg) == ("rel", 10)
+    assert cli.main(["--recipe", "nope", "--seeds", "0", "--steps", "20000", "--out", str(tmp_path / "d")]) == 2
+
+
 def test_minutes_budget_callback():
     class T:
         stop_requested = False

@@ -124,7 +124,8 @@ def test_cli_validation_gap_after_curriculum(tmp_path):
 
 def test_cli_critic_layer_norm_on_off_and_the_presets_default(monkeypatch):
     """--critic-layer-norm alone or 'on' turns the critics' LayerNorm on, 'off' turns it off even where
-    the preset has it on, and without the flag the preset decides."""
+    the preset has it on; without the flag the residual recipe turns it on and under the paper recipe
+    the preset decides."""
     import argparse
 
     from whipple_rl.trainers import presets
@@ -134,15 +135,15 @@ def test_cli_critic_layer_norm_on_off_and_the_presets_default(monkeypatch):
     add_arguments(parser)
     base = ["--total-steps", "10", "--out", "x"]
     pick = lambda *flags: config_from_args(parser.parse_args([*base, *flags])).preset.critic_layer_norm  # noqa: E731
-    assert pick() is presets.PRESETS["fast"].critic_layer_norm
+    assert pick() is True
+    assert pick("--recipe", "paper") is presets.PRESETS["fast"].critic_layer_norm is False
     assert pick("--critic-layer-norm") is True and pick("--critic-layer-norm", "on") is True
     assert pick("--critic-layer-norm", "off") is False
-    assert config_from_args(parser.parse_args([*base, "--critic-layer-norm", "off"])).command.endswith(
-        "--critic-layer-norm off")
+    assert "--critic-layer-norm off" in config_from_args(parser.parse_args([*base, "--critic-layer-norm", "off"])).command
     with pytest.raises(SystemExit):
         parser.parse_args([*base, "--critic-layer-norm", "maybe"])
     monkeypatch.setitem(presets.PRESETS, "fast", presets.PRESETS["fast"].with_(critic_layer_norm=True))
-    assert pick() is True and pick("--critic-layer-norm", "off") is False
+    assert pick("--recipe", "paper") is True and pick("--recipe", "paper", "--critic-layer-norm", "off") is False
 
 
 def test_cli_preset_overrides(tmp_path):

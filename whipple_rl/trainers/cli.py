@@ -7,9 +7,16 @@ import sys
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from .presets import PRESETS
+    from .recipes import DEFAULT_RECIPE, RECIPES
 
-    parser.add_argument("--settings", default="prop",
-                        help="settings name (prop, alt1 .. alt5, rel, relsharp, relcurv, relrate)")
+    parser.add_argument("--recipe", default=None, choices=sorted(RECIPES),
+                        help=f"what the run trains unless another flag says otherwise (trainers.recipes): "
+                             f"residual (the default: relcurv settings, a 20 deg correction to the LQR, "
+                             f"LayerNorm critics, the validation helper) or paper (the paper's method: prop "
+                             f"settings, the agent steering alone); default {DEFAULT_RECIPE}")
+    parser.add_argument("--settings", default=None,
+                        help="settings name (prop, alt1 .. alt5, rel, relsharp, relcurv, relrate; "
+                             "default: the recipe's)")
     parser.add_argument("--seed", type=int, default=0, help="random seed")
     parser.add_argument("--total-steps", type=int, required=True,
                         help="learning steps (environment steps over all workers) to reach")
@@ -58,13 +65,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "ahead (Preset.n_step; 1 is SAC's one-step target)")
     parser.add_argument("--critic-layer-norm", nargs="?", const="on", choices=("on", "off"), default=None,
                         help="on (or the bare flag): LayerNorm after each hidden layer of the two Q networks; "
-                             "off: plain ReLU layers; default: the preset's (Preset.critic_layer_norm)")
+                             "off: plain ReLU layers; default: the recipe's (residual: on; paper: the preset's)")
     parser.add_argument("--compile", action="store_true",
                         help="run the SAC loss under torch.compile with fused Adam: the same updates, "
                              "faster once compiled (the first update compiles, about a minute on 2 cores)")
-    parser.add_argument("--validation-helper", choices=("on", "off"), default="off",
+    parser.add_argument("--validation-helper", choices=("on", "off"), default=None,
                         help="on: a second process rides half of each validation's rides at the same time "
-                             "(validation.ValidationHelper)")
+                             "(validation.ValidationHelper); default: the recipe's")
     parser.add_argument("--speed-sampling", choices=("uniform", "arcsine"), default="uniform",
                         help="how training rides draw their speed from the curriculum's range: uniform (the "
                              "paper's) or arcsine (more rides near both ends; validation rides unchanged)")
@@ -78,7 +85,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--residual-lqr", type=float, default=None, metavar="DEG",
                         help="residual agent: the agent learns a correction of at most DEG degrees to the LQR "
                              "baseline's steering set angle (the sum clipped to +-70 deg; trainers.residual); "
-                             "the exported policy holds both (default: off, the agent steers alone)")
+                             "the exported policy holds both; 0: off, the agent steers alone (default: the "
+                             "recipe's, 20 for residual, off for paper)")
     parser.add_argument("--residual-penalty", type=float, default=0.0, metavar="W",
                         help="with --residual-lqr: lower each training step's reward by W * (correction / "
                              "bound)^2, so that a correction must pay for itself in closeness (default 0)")
@@ -94,6 +102,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--standin-env", action="store_true", help=argparse.SUPPRESS)
 
 
+def resolve_recipe(args: argparse.Namespace) -> None:
+    """Fill the arguments left unset (None) from the run's recipe, in place: ``args.recipe``,
+    ``settings``, ``residual_lqr`` (0 becomes None: off), ``critic_layer_norm`` and
+    ``validation_helper``. A run on the stand-in env (a test seam) defaults to the ``paper`` recipe."""
+    from .recipes import DEFAULT_RECIPE, get_recipe
+
+    if args.recipe is None:
+        args.recipe = "paper" if getattr(args, "standin_env", False) else DEFAULT_RECIPE
+    recipe = get_recipe(args.recipe)
+    if args.settings is None:
+        args.settings = recipe.settings
+    if args.residual_lqr is None:
+        args.residual_lqr = recipe.residual_lqr_deg
+    elif args.residual_lqr == 0:
+        args.residual_lqr = None
+    if args.critic_layer_norm is None and recipe.critic_layer_norm is not None:
+        args.critic_layer_norm = "on" if recipe.critic_layer_norm else "off"
+    if args.validation_helper is None:
+        args.validation_helper = "on" if recipe.val_helper else "off"
+
+
 def config_from_args(args: argparse.Namespace):
     from whipple_rl.settings import get_settings
 
@@ -101,6 +130,7 @@ def config_from_args(args: argparse.Namespace):
     from .randomization import randomization_from_spec
     from .trainer import TrainConfig
 
+    resolve_recipe(args)
     get_settings(args.settings)  # ValueError listing the valid names
     preset = get_preset(args.preset)
     if args.workers is not None:
@@ -143,7 +173,7 @@ def _command_line(args: argparse.Namespace) -> str:
     """The run's command, rebuilt from its arguments (recorded in summary.json and the exported policy)."""
     import shlex
 
-    parts = ["whipple-rl", "train", "--settings", args.settings, "--seed", str(args.seed),
+    parts = ["whipple-rl", "train", "--recipe", args.recipe, "--settings", args.settings, "--seed", str(args.seed),
              "--total-steps", str(args.total_steps), "--out", str(args.out), "--preset", args.preset]
     if args.resume:
         parts.append("--resume")
@@ -179,16 +209,14 @@ def _command_line(args: argparse.Namespace) -> str:
         parts.append("--compile")
     if args.validation_gap_after_curriculum is not None:
         parts += ["--validation-gap-after-curriculum", str(args.validation_gap_after_curriculum)]
-    if args.validation_helper != "off":
-        parts += ["--validation-helper", args.validation_helper]
+    parts += ["--validation-helper", args.validation_helper]
     if args.speed_sampling != "uniform":
         parts += ["--speed-sampling", args.speed_sampling]
     if args.validation_speeds != "random":
         parts += ["--validation-speeds", args.validation_speeds]
     if args.actor_average is not None:
         parts += ["--actor-average", repr(args.actor_average)]
-    if args.residual_lqr is not None:
-        parts += ["--residual-lqr", repr(args.residual_lqr)]
+    parts += ["--residual-lqr", "0" if args.residual_lqr is None else repr(args.residual_lqr)]
     if args.residual_penalty:
         parts += ["--residual-penalty", repr(args.residual_penalty)]
     if args.residual_speed_power:

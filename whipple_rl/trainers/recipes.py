@@ -1,0 +1,65 @@
+"""What ``whipple-rl train`` trains when no flag says otherwise: a named recipe.
+
+A recipe fills in the choices that make an agent good or faithful to the paper; every flag of
+``whipple-rl train`` still overrides it. Two exist:
+
+- ``residual`` (the default): the path-relative setting with the curvature ahead (``relcurv``), the
+  agent learning a correction of at most 20 deg to the LQR baseline's steering set angle
+  (``trainers.residual``), LayerNorm critics and the validation helper. In the learning benchmark
+  (docs/results.md) every seed finishes the curriculum in about 32 000 learning steps and its
+  deployed agent meets the paper's best agent at all 21 speeds.
+- ``paper``: the paper's method as published: the paper's state (``prop``), the agent steering alone,
+  the preset's critics (plain in ``fast``), no helper process. ``whipple-rl train --recipe paper`` reproduces the paper.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .presets import Preset
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """The defaults one recipe gives a run.
+
+    settings: the settings name (``whipple_rl.settings``).
+    residual_lqr_deg: the residual agent's bound (deg) on its correction to the LQR, or None: the
+        agent steers alone.
+    critic_layer_norm: LayerNorm after each hidden layer of the two Q networks, or None: the preset's
+        (``Preset.critic_layer_norm``).
+    val_helper: ride half of each validation in a second process (``TrainConfig.val_helper``).
+    """
+
+    name: str
+    settings: str
+    residual_lqr_deg: float | None
+    critic_layer_norm: bool | None
+    val_helper: bool
+
+    def train_fields(self) -> dict:
+        """The ``TrainConfig`` fields this recipe sets (the preset aside, see ``apply_to``)."""
+        return {"settings": self.settings, "residual_lqr_deg": self.residual_lqr_deg,
+                "val_helper": self.val_helper}
+
+    def apply_to(self, preset: Preset) -> Preset:
+        """``preset`` with this recipe's critic choice (unchanged where the recipe leaves it to the preset)."""
+        if self.critic_layer_norm is None:
+            return preset
+        return preset.with_(critic_layer_norm=self.critic_layer_norm)
+
+
+RECIPES = {
+    "residual": Recipe("residual", settings="relcurv", residual_lqr_deg=20.0, critic_layer_norm=True,
+                       val_helper=True),
+    "paper": Recipe("paper", settings="prop", residual_lqr_deg=None, critic_layer_norm=None, val_helper=False),
+}
+#: the recipe of a plain ``whipple-rl train``
+DEFAULT_RECIPE = "residual"
+
+
+def get_recipe(name: str) -> Recipe:
+    """The recipe called ``name`` (``ValueError`` listing the valid names)."""
+    try:
+        return RECIPES[name]
+    except KeyError:
+        raise ValueError(f"unknown recipe {name!r}; choose one of: {', '.join(RECIPES)}") from None
