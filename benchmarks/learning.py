@@ -365,8 +365,10 @@ def main(argv: list[str] | None = None) -> int:
         seeds = parse_seeds(args.seeds)
         preset = build_preset(args.preset, parse_overrides(args.preset_arg, Preset, "--preset-arg",
                                                            {"name": "--preset"}), recipe)
-        train_args = {**{k: v for k, v in recipe.train_fields().items() if k != "settings"},
-                      **parse_overrides(args.train_arg, TrainConfig, "--train-arg", RESERVED_TRAIN_FIELDS)}
+        asked = parse_overrides(args.train_arg, TrainConfig, "--train-arg", RESERVED_TRAIN_FIELDS)
+        train_args = {**{k: v for k, v in recipe.train_fields().items() if k != "settings"}, **asked}
+        if train_args.get("residual_lqr_deg") is None and "export_speed_power" not in asked:
+            train_args["export_speed_power"] = None   # the recipe's schedule is for a residual agent only
         TrainConfig(**train_args)              # a bad value fails here, before any training
         defaults = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
         get = lambda k: train_args.get(k, defaults[k])   # noqa: E731

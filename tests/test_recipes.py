@@ -21,8 +21,9 @@ def test_plain_train_is_the_residual_recipe():
     cfg = _config()
     assert (cfg.settings, cfg.residual_lqr_deg, cfg.preset.critic_layer_norm, cfg.val_helper) == \
         ("relcurv", 20.0, True, True)
+    assert (cfg.export_symmetrize, cfg.export_speed_power) == (True, 2.0)
     for part in ("--recipe residual", "--settings relcurv", "--residual-lqr 20.0", "--critic-layer-norm on",
-                 "--validation-helper on"):
+                 "--validation-helper on", "--export-symmetrize on", "--export-speed-power 2.0"):
         assert part in cfg.command
 
 
@@ -30,16 +31,21 @@ def test_paper_recipe_is_the_papers_method():
     """--recipe paper: prop settings, the agent steering alone, the preset's critics, no helper."""
     cfg = _config("--recipe", "paper")
     assert (cfg.settings, cfg.residual_lqr_deg, cfg.val_helper) == ("prop", None, False)
+    assert (cfg.export_symmetrize, cfg.export_speed_power) == (False, None)
     assert cfg.preset == PRESETS["fast"]
     assert "--residual-lqr 0" in cfg.command and "--critic-layer-norm" not in cfg.command
 
 
 def test_flags_override_the_recipe():
-    """Each flag wins over its recipe's value; --residual-lqr 0 turns the residual off."""
+    """Each flag wins over its recipe's value; --residual-lqr 0 turns the residual off (and with it
+    the recipe's speed schedule at export); --export-speed-power -1 exports as trained."""
     cfg = _config("--settings", "rel", "--residual-lqr", "0", "--critic-layer-norm", "off",
-                  "--validation-helper", "off")
+                  "--validation-helper", "off", "--export-symmetrize", "off")
     assert (cfg.settings, cfg.residual_lqr_deg, cfg.preset.critic_layer_norm, cfg.val_helper) == \
         ("rel", None, False, False)
+    assert (cfg.export_symmetrize, cfg.export_speed_power) == (False, None)
+    assert _config("--export-speed-power", "-1").export_speed_power is None
+    assert _config("--export-speed-power", "3").export_speed_power == 3.0
     cfg = _config("--recipe", "paper", "--residual-lqr", "10", "--settings", "relcurv")
     assert (cfg.settings, cfg.residual_lqr_deg) == ("relcurv", 10.0)
 
@@ -57,4 +63,5 @@ def test_recipe_applies_its_critic_choice_to_a_preset():
     fast = PRESETS["fast"]
     assert RECIPES["residual"].apply_to(fast).critic_layer_norm is True
     assert RECIPES["paper"].apply_to(fast) is fast
-    assert RECIPES["residual"].train_fields() == {"settings": "relcurv", "residual_lqr_deg": 20.0, "val_helper": True}
+    assert RECIPES["residual"].train_fields() == {"settings": "relcurv", "residual_lqr_deg": 20.0, "val_helper": True,
+                                                  "export_symmetrize": True, "export_speed_power": 2.0}

@@ -295,3 +295,40 @@ def test_a_residual_run_records_its_schedule_and_resume_refuses_another(tmp_path
                           (dict(residual_speed_power=2.0, residual_penalty=0.5), "--residual-penalty")):
         with pytest.raises(CheckpointError, match=f"resume with the same {flag}"):
             train(standin_config(tmp_path, total_steps=400, resume=True, **common, **changed))
+
+
+def test_a_run_exports_its_policy_symmetrised_and_scheduled_as_export_would(tmp_path, plausible_observations):
+    """export_symmetrize and export_speed_power make policy.pt what 'whipple-rl export --symmetrize
+    --residual-speed-power 2' writes from the same run: the same steering, mirror-symmetric, and the
+    metadata says how."""
+    from whipple_rl.explain.cli_export import export_run
+    from whipple_rl.policy_file import load_policy_file, read_policy_metadata
+    from whipple_rl.settings import mirror_signs
+    from whipple_rl.trainers.standin import standin_config
+    from whipple_rl.trainers.trainer import train
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = train(standin_config(tmp_path, total_steps=300, settings="relcurv", residual_lqr_deg=20,
+                                      export_symmetrize=True, export_speed_power=2.0))
+    assert result.status == "done"
+    meta = read_policy_metadata(tmp_path / "policy.pt")
+    assert meta["mirror_symmetrized"] is True and meta["residual_speed_power"] == 2.0
+    assert meta["trained_residual_speed_power"] == 0.0
+    again, _ = export_run(tmp_path, tmp_path / "again.pt", symmetrize=True, speed_power=2.0)
+    obs = torch.as_tensor(plausible_observations("relcurv", 16), dtype=torch.float32)
+    ours = load_policy_file(tmp_path / "policy.pt").module(obs)
+    torch.testing.assert_close(ours, load_policy_file(again).module(obs), atol=1e-6, rtol=0)
+    signs = torch.as_tensor(mirror_signs("relcurv"), dtype=torch.float32)
+    torch.testing.assert_close(load_policy_file(tmp_path / "policy.pt").module(obs * signs), -ours, atol=1e-6, rtol=0)
+
+
+def test_export_speed_power_is_checked_and_needs_a_residual_agent(tmp_path):
+    from whipple_rl.trainers.trainer import train
+
+    with pytest.raises(ValueError, match="export_speed_power needs a residual agent"):
+        train(TrainConfig(settings="relcurv", export_speed_power=2.0, out_dir=str(tmp_path / "a"), progress=False))
+    with pytest.raises(ValueError, match="speed power"):
+        train(TrainConfig(settings="relcurv", residual_lqr_deg=20, export_speed_power=9.0,
+                          out_dir=str(tmp_path / "b"), progress=False))
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()

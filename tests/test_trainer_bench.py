@@ -6,11 +6,25 @@ def test_quick_learner_bench_reports_update_times_and_a_training_run():
     out = bench.run(quick=True)
     assert out["sac_update_compiled"] is False
     for key in ("sac_update_ms_eager", "sac_update_ms", "sac_compile_s", "train_env_steps_per_s",
-                "train_updates_per_s"):
+                "train_updates_per_s", "sac_update_ms_eager_layer_norm", "sac_update_ms_layer_norm"):
         assert out[key] > 0, key
     assert abs(out["sac_update_speedup"] - out["sac_update_ms_eager"] / out["sac_update_ms"]) < 0.01
     # one update of 2 x 128 networks is milliseconds, not seconds or microseconds
     assert 0.5 < out["sac_update_ms_eager"] < 1000
+
+
+def test_layer_norm_critics_are_measured_with_their_own_networks(monkeypatch):
+    """The LayerNorm keys come from a preset whose critics have LayerNorm (the default recipe's)."""
+    seen = []
+    real = bench.build_sac
+
+    def spy(n_obs, preset, **kw):
+        seen.append(preset.critic_layer_norm)
+        return real(n_obs, preset, **kw)
+
+    monkeypatch.setattr(bench, "build_sac", spy)
+    out = bench.measure_sac_update(n_updates=4, compile=False, critic_layer_norm=True)
+    assert seen == [True, True] and out["sac_update_ms_eager"] > 0
 
 
 def test_bench_lists_the_learner_section():

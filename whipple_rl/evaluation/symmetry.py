@@ -22,28 +22,13 @@ import numpy as np
 from whipple_rl.settings import mirror_signs_for
 
 
-_SYMMETRIZED_ACTOR = None
-
-
-def SymmetrizedActor(actor, signs):  # noqa: N802 - a class made lazily (torch is imported late)
+def SymmetrizedActor(actor, signs):  # noqa: N802 - the class, imported late (torch is heavy)
     """A torch module: ``(actor(obs) - actor(obs * signs)) / 2`` for float32 obs ``[B, n_obs]`` ->
-    ``[B, 1]`` (steering set angle, rad); ``signs`` from ``whipple_rl.settings.mirror_signs``."""
-    global _SYMMETRIZED_ACTOR
-    if _SYMMETRIZED_ACTOR is None:
-        import torch
+    ``[B, 1]`` (steering set angle, rad); ``signs`` from ``whipple_rl.settings.mirror_signs``
+    (``whipple_rl.trainers.agent.SymmetrizedActor``)."""
+    from whipple_rl.trainers.agent import SymmetrizedActor as symmetrized
 
-        class _SymmetrizedActor(torch.nn.Module):
-            def __init__(self, actor, signs):
-                super().__init__()
-                self.actor = actor
-                self.register_buffer("signs", torch.as_tensor(np.asarray(signs, dtype=np.float32)))
-
-            def forward(self, obs):   # one pass over the observations and their mirror images
-                both = self.actor(torch.cat([obs, obs * self.signs], dim=0)).reshape(2, obs.shape[0], -1)
-                return 0.5 * (both[0] - both[1])
-
-        _SYMMETRIZED_ACTOR = _SymmetrizedActor
-    return _SYMMETRIZED_ACTOR(actor, signs)
+    return symmetrized(actor, signs)
 
 
 class MirrorSymmetricPolicy:

@@ -76,7 +76,7 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
     source: a run folder, a trainer file (``deployed.pt``, ``checkpoint.pt``, a validated snapshot), or
     a policy file exported from a trainer actor (a path, ``"pretrained"``, ``"pretrained-prop"``:
     its network is exported anew). symmetrize: write the mirror-symmetrised actor instead
-    (``evaluation.symmetry.SymmetrizedActor``); the metadata then says ``mirror_symmetrized: true``.
+    (``trainers.agent.SymmetrizedActor``); the metadata then says ``mirror_symmetrized: true``.
     speed_power: for a residual agent, the exponent of its correction's speed schedule
     (``trainers.residual.speed_scale``; None: as trained); the metadata records it as
     ``residual_speed_power`` (and the trained one as ``trained_residual_speed_power`` when it differs).
@@ -88,8 +88,8 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
     from pathlib import Path
 
     from whipple_rl.assets import SHIPPED_AGENTS
-    from whipple_rl.policy_file import export_policy, read_policy_metadata
-    from whipple_rl.trainers.checkpoint import CheckpointError, deployed_module, load_actor_record, policy_file_record
+    from whipple_rl.policy_file import read_policy_metadata
+    from whipple_rl.trainers.checkpoint import CheckpointError, export_deployed, load_actor_record, policy_file_record
 
     name = str(source).strip().lower()
     source = SHIPPED_AGENTS[name] if name in SHIPPED_AGENTS else Path(source)
@@ -108,16 +108,8 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
             raise ValueError(f"{str(source)!r} is a policy file: pass --out for the file to write")
         earlier = {k: v for k, v in read_policy_metadata(source).items() if k not in _WRITTEN_ANEW}
     info = {**earlier, **{k: v for k, v in record.items() if k not in ("net_state", "format", "version")}}
-    if speed_power is not None:
-        if not record.get("residual_prior"):
-            raise ValueError(f"--residual-speed-power: {str(source)!r} is not a residual agent (no residual_prior)")
-        # the power the network was trained with: a rescheduled file says so, a trainer record is as trained
-        trained = float(info.pop("trained_residual_speed_power", record.get("residual_speed_power") or 0.0))
-        record = {**record, "residual_speed_power": float(speed_power)}
-        info["residual_speed_power"] = float(speed_power)
-        if trained != float(speed_power):
-            info["trained_residual_speed_power"] = trained
-    module = deployed_module(record)
+    if speed_power is not None and not record.get("residual_prior"):
+        raise ValueError(f"--residual-speed-power: {str(source)!r} is not a residual agent (no residual_prior)")
     settings_name = settings or info.get("settings")
     if not settings_name:
         raise ValueError(f"{str(source)!r}: the checkpoint names no settings; pass --settings")
@@ -127,13 +119,7 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
     meta.update(_run_summary(source))
     meta.update(extra_meta or {})
     meta["source"] = name if name in SHIPPED_AGENTS else str(source)
-    if symmetrize:
-        from whipple_rl.evaluation.symmetry import SymmetrizedActor
-        from whipple_rl.settings import mirror_signs
-
-        module = SymmetrizedActor(module, mirror_signs(settings_name))
-        meta["mirror_symmetrized"] = True
-    path = export_policy(module, settings_name, out, meta)
+    path = export_deployed(record, settings_name, out, meta, symmetrize=symmetrize, speed_power=speed_power)
     return path, read_policy_metadata(path)
 
 

@@ -178,6 +178,22 @@ class DeterministicActor(nn.Module):
         return self.limit * torch.tanh(loc)
 
 
+class SymmetrizedActor(nn.Module):
+    """obs [B, n_obs] (float32) -> ``(actor(obs) - actor(obs * signs)) / 2`` [B, 1] (rad): the actor
+    made exactly mirror-symmetric (``whipple_rl.evaluation.symmetry``); ``signs`` from
+    ``whipple_rl.settings.mirror_signs``. One pass of the actor over the observations and their
+    mirror images."""
+
+    def __init__(self, actor: nn.Module, signs) -> None:
+        super().__init__()
+        self.actor = actor
+        self.register_buffer("signs", torch.as_tensor(signs, dtype=torch.float32).reshape(-1))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        both = self.actor(torch.cat([obs, obs * self.signs], dim=0)).reshape(2, obs.shape[0], -1)
+        return 0.5 * (both[0] - both[1])
+
+
 def deterministic_actor(n_obs: int, hidden: tuple[int, ...], net_state: dict | None = None,
                         limit: float = STEER_LIMIT, obs_scale=None) -> DeterministicActor:
     """A fresh deterministic actor network (eval mode), optionally loaded from ``net_state`` (a

@@ -7,6 +7,8 @@ Keys (one run measures them all, so their ratios are comparable):
 - ``sac_update_ms``: the same update as ``whipple-rl train --compile`` runs it (``CompiledSACLoss``,
   fused Adam), on the same batches (ms); ``sac_update_speedup`` = eager / fast.
 - ``sac_compile_s``: the fast path's first update, i.e. its compilation (s).
+- ``sac_update_ms_eager_layer_norm``, ``sac_update_ms_layer_norm``: the same two with LayerNorm
+  critics, the networks of the default ``residual`` recipe (``trainers.recipes``), in the same run.
 - ``train_env_steps_per_s``, ``train_updates_per_s``: a short ``prop`` run of the ``fast`` preset
   (``whipple-rl train`` defaults), from its summary.
 
@@ -57,9 +59,13 @@ def _median_ms(update, batches, n: int) -> float:
     return 1e3 * statistics.median(times)
 
 
-def measure_sac_update(n_updates: int = 200, compile: bool = True, preset_name: str = "fast") -> dict:
-    """Eager and fast SAC update times (ms) with the preset's networks and batch, one thread."""
+def measure_sac_update(n_updates: int = 200, compile: bool = True, preset_name: str = "fast",
+                       critic_layer_norm: bool | None = None) -> dict:
+    """Eager and fast SAC update times (ms) with the preset's networks and batch, one thread
+    (``critic_layer_norm``: LayerNorm critics or not, None: the preset's)."""
     preset = PRESETS[preset_name]
+    if critic_layer_norm is not None:
+        preset = preset.with_(critic_layer_norm=bool(critic_layer_norm))
     threads = torch.get_num_threads()
     torch.set_num_threads(preset.torch_threads)
     try:
@@ -117,6 +123,9 @@ def measure_training(total_steps: int = 6000, standin: bool = False) -> dict:
 
 def run(quick: bool = False, context: Optional[dict] = None) -> dict:
     """The learner section of ``whipple-rl bench`` (see the module docstring)."""
-    out = measure_sac_update(n_updates=20 if quick else 200, compile=not quick)
+    out = measure_sac_update(n_updates=20 if quick else 200, compile=not quick, critic_layer_norm=False)
+    norm = measure_sac_update(n_updates=20 if quick else 200, compile=not quick, critic_layer_norm=True)
+    out.update({"sac_update_ms_eager_layer_norm": norm["sac_update_ms_eager"],
+                "sac_update_ms_layer_norm": norm["sac_update_ms"]})
     out.update(measure_training(total_steps=600 if quick else 6000, standin=quick))
     return out

@@ -239,15 +239,40 @@ def policy_file_record(source: str | os.PathLike) -> dict:
                            residual_speed_power=float(meta.get("residual_speed_power") or 0.0))
 
 
-def export_deployed(record: dict, settings: str, path: str | os.PathLike, metadata: dict | None = None) -> Path:
+def export_deployed(record: dict, settings: str, path: str | os.PathLike, metadata: dict | None = None,
+                    symmetrize: bool = False, speed_power: float | None = None) -> Path:
     """Write the actor of a deployed record (the content of ``deployed.pt``) as a policy file
     (``whipple_rl.policy_file``) to ``path``; its metadata is the record's (without the network)
-    updated with ``metadata``. Returns the path written."""
-    from whipple_rl.policy_file import export_policy
+    updated with ``metadata``. Returns the path written.
 
-    module = deployed_module(record)
+    symmetrize: write the mirror-symmetrised actor (``agent.SymmetrizedActor``); the metadata then
+    says ``mirror_symmetrized: true``. speed_power: for a residual agent, the exponent of its
+    correction's speed schedule (``trainers.residual.speed_scale``; None: as trained); the metadata
+    records it as ``residual_speed_power``, and the power the network was trained with as
+    ``trained_residual_speed_power`` where the two differ (``ValueError`` for an agent that is not
+    residual or a power outside [0, 8])."""
+    from whipple_rl.policy_file import export_policy
+    from whipple_rl.settings import mirror_signs
+
+    from .agent import SymmetrizedActor
+    from .residual import check_speed_power
+
     meta = {k: v for k, v in record.items() if k not in ("net_state", "format", "version")}
     meta.update(metadata or {})
+    if speed_power is not None:
+        if not record.get("residual_prior"):
+            raise ValueError("a speed schedule at export needs a residual agent (no residual_prior in the record)")
+        power = check_speed_power(speed_power)
+        # the power the network was trained with: a rescheduled file says so, a trainer record is as trained
+        trained = float(meta.pop("trained_residual_speed_power", record.get("residual_speed_power") or 0.0))
+        record = {**record, "residual_speed_power": power}
+        meta["residual_speed_power"] = power
+        if trained != power:
+            meta["trained_residual_speed_power"] = trained
+    module = deployed_module(record)
+    if symmetrize:
+        module = SymmetrizedActor(module, mirror_signs(settings))
+        meta["mirror_symmetrized"] = True
     return export_policy(module, settings, path, meta)
 
 

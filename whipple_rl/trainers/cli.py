@@ -94,6 +94,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="with --residual-lqr: apply the correction as min(1, v / 7 m/s)^P times itself, "
                              "its authority scheduled on the speed like the LQR's gains (default 0: the "
                              "same bound at every speed; needs settings that observe the speed)")
+    parser.add_argument("--export-symmetrize", choices=("on", "off"), default=None,
+                        help="on: policy.pt holds the deployed actor mirror-symmetrised, as 'whipple-rl export "
+                             "--symmetrize' writes it (default: the recipe's: on for residual, off for paper)")
+    parser.add_argument("--export-speed-power", type=float, default=None, metavar="P",
+                        help="a residual agent's policy.pt applies its correction as min(1, v / 7 m/s)^P times "
+                             "itself, as 'whipple-rl export --residual-speed-power P' writes it (default: the "
+                             "recipe's: 2 for residual; -1: as trained)")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="steps between checkpoints")
     parser.add_argument("--workers", type=int, default=None, help="override the preset's env workers")
     parser.add_argument("--no-progress", action="store_true",
@@ -104,8 +111,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def resolve_recipe(args: argparse.Namespace) -> None:
     """Fill the arguments left unset (None) from the run's recipe, in place: ``args.recipe``,
-    ``settings``, ``residual_lqr`` (0 becomes None: off), ``critic_layer_norm`` and
-    ``validation_helper``. A run on the stand-in env (a test seam) defaults to the ``paper`` recipe."""
+    ``settings``, ``residual_lqr`` (0 becomes None: off), ``critic_layer_norm``, ``validation_helper``,
+    ``export_symmetrize`` and ``export_speed_power`` (-1 becomes None: as trained; the recipe's
+    power applies to a residual agent only). A run on the stand-in env (a test seam) defaults to the ``paper`` recipe."""
     from .recipes import DEFAULT_RECIPE, get_recipe
 
     if args.recipe is None:
@@ -121,6 +129,12 @@ def resolve_recipe(args: argparse.Namespace) -> None:
         args.critic_layer_norm = "on" if recipe.critic_layer_norm else "off"
     if args.validation_helper is None:
         args.validation_helper = "on" if recipe.val_helper else "off"
+    if args.export_symmetrize is None:
+        args.export_symmetrize = "on" if recipe.export_symmetrize else "off"
+    if args.export_speed_power is None:   # the recipe's schedule, for a residual agent only
+        args.export_speed_power = recipe.export_speed_power if args.residual_lqr is not None else None
+    elif args.export_speed_power == -1:
+        args.export_speed_power = None
 
 
 def config_from_args(args: argparse.Namespace):
@@ -166,6 +180,7 @@ def config_from_args(args: argparse.Namespace):
                        val_speeds=args.validation_speeds, speed_sampling=args.speed_sampling,
                        actor_average=args.actor_average, residual_lqr_deg=args.residual_lqr,
                        residual_penalty=args.residual_penalty, residual_speed_power=args.residual_speed_power,
+                       export_symmetrize=args.export_symmetrize == "on", export_speed_power=args.export_speed_power,
                        command=_command_line(args), **extra)
 
 
@@ -221,6 +236,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--residual-penalty", repr(args.residual_penalty)]
     if args.residual_speed_power:
         parts += ["--residual-speed-power", repr(args.residual_speed_power)]
+    parts += ["--export-symmetrize", args.export_symmetrize]
+    parts += ["--export-speed-power", "-1" if args.export_speed_power is None else repr(args.export_speed_power)]
     if args.checkpoint_every != 25_000:
         parts += ["--checkpoint-every", str(args.checkpoint_every)]
     if args.workers is not None:

@@ -5,9 +5,11 @@ A recipe fills in the choices that make an agent good or faithful to the paper; 
 
 - ``residual`` (the default): the path-relative setting with the curvature ahead (``relcurv``), the
   agent learning a correction of at most 20 deg to the LQR baseline's steering set angle
-  (``trainers.residual``), LayerNorm critics and the validation helper. In the learning benchmark
-  (docs/results.md) every seed finishes the curriculum in about 32 000 learning steps and its
-  deployed agent meets the paper's best agent at all 21 speeds.
+  (``trainers.residual``), LayerNorm critics and the validation helper; ``policy.pt`` holds the
+  deployed agent mirror-symmetrised with its correction scheduled on the speed (power 2, as the
+  shipped ``pretrained``). In the learning benchmark (docs/results.md) every seed finishes the
+  curriculum in about 32 000 learning steps and its deployed agent meets the paper's best agent at
+  all 21 speeds.
 - ``paper``: the paper's method as published: the paper's state (``prop``), the agent steering alone,
   the preset's critics (plain in ``fast``), no helper process. ``whipple-rl train --recipe paper`` reproduces the paper.
 """
@@ -28,6 +30,9 @@ class Recipe:
     critic_layer_norm: LayerNorm after each hidden layer of the two Q networks, or None: the preset's
         (``Preset.critic_layer_norm``).
     val_helper: ride half of each validation in a second process (``TrainConfig.val_helper``).
+    export_symmetrize: ``policy.pt`` holds the mirror-symmetrised actor (``TrainConfig.export_symmetrize``).
+    export_speed_power: a residual agent's ``policy.pt`` schedules its correction on the speed with
+        this power (``TrainConfig.export_speed_power``; None: as trained).
     """
 
     name: str
@@ -35,11 +40,14 @@ class Recipe:
     residual_lqr_deg: float | None
     critic_layer_norm: bool | None
     val_helper: bool
+    export_symmetrize: bool = False
+    export_speed_power: float | None = None
 
     def train_fields(self) -> dict:
         """The ``TrainConfig`` fields this recipe sets (the preset aside, see ``apply_to``)."""
         return {"settings": self.settings, "residual_lqr_deg": self.residual_lqr_deg,
-                "val_helper": self.val_helper}
+                "val_helper": self.val_helper, "export_symmetrize": self.export_symmetrize,
+                "export_speed_power": self.export_speed_power}
 
     def apply_to(self, preset: Preset) -> Preset:
         """``preset`` with this recipe's critic choice (unchanged where the recipe leaves it to the preset)."""
@@ -50,7 +58,7 @@ class Recipe:
 
 RECIPES = {
     "residual": Recipe("residual", settings="relcurv", residual_lqr_deg=20.0, critic_layer_norm=True,
-                       val_helper=True),
+                       val_helper=True, export_symmetrize=True, export_speed_power=2.0),
     "paper": Recipe("paper", settings="prop", residual_lqr_deg=None, critic_layer_norm=None, val_helper=False),
 }
 #: the recipe of a plain ``whipple-rl train``

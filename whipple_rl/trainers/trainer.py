@@ -88,6 +88,9 @@ class TrainConfig:
     for_part: Callable[[int], Any] | None = None
     lerp: Callable[[Any, Any, float], Any] | None = None
     export: bool = True
+    export_symmetrize: bool = False    # policy.pt holds the mirror-symmetrised deployed actor (agent.SymmetrizedActor)
+    export_speed_power: float | None = None  # a residual agent's policy.pt applies its correction scheduled on
+                                       # the speed with this power (trainers.residual.speed_scale); None: as trained
     command: str | None = None         # the command line that started the run (summary, exported metadata)
     keep_validated: bool = False       # also write every successful validation after the curriculum end
                                        # to OUT/validated/step-NNNNNNNNN.pt (deployed.pt format, ~50 kB each)
@@ -181,6 +184,11 @@ class Trainer:
             if cfg.residual_lqr_deg is None:
                 raise ValueError("residual_speed_power needs a residual agent (residual_lqr_deg, --residual-lqr)")
             speed_index(cfg.settings)   # ValueError naming the layout without a speed
+        if cfg.export_speed_power is not None:
+            check_speed_power(cfg.export_speed_power)
+            if cfg.residual_lqr_deg is None:
+                raise ValueError("export_speed_power needs a residual agent (residual_lqr_deg, --residual-lqr)")
+            speed_index(cfg.settings)
         if cfg.resume:
             self._resume_data = ckpt.load_checkpoint(ck_path, cfg.settings, p.to_dict())
             for field, flag, default in (("residual_lqr_deg", "--residual-lqr", None),
@@ -747,7 +755,8 @@ class Trainer:
             meta["residual_lqr_deg"] = self.cfg.residual_lqr_deg
             meta["residual_penalty"] = float(self.cfg.residual_penalty)
         try:
-            ckpt.export_deployed(self._deployed_for_export(), self.cfg.settings, self.out / "policy.pt", meta)
+            ckpt.export_deployed(self._deployed_for_export(), self.cfg.settings, self.out / "policy.pt", meta,
+                                 symmetrize=self.cfg.export_symmetrize, speed_power=self.cfg.export_speed_power)
         except Exception as exc:  # export problems must not lose the run
             print(f"warning: export of policy.pt failed: {exc}")
 
