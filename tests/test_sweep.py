@@ -76,3 +76,18 @@ def test_ray_sweep_two_tiny_runs(tmp_path):
     assert sorted(r["seed"] for r in results) == [0, 1]
     assert all(r["returncode"] == 0 for r in results)
     assert tabulate(tmp_path, ["prop"], [0, 1])[0]["runs"] == 2
+
+
+def test_sweep_runs_train_the_paper_recipe_unless_told():
+    """The grid reproduces the paper's figure 8: each run is 'whipple-rl train --recipe paper' with its
+    settings, unless the sweep's --recipe names another."""
+    import argparse
+
+    from whipple_rl.trainers.sweep import add_arguments
+
+    cmd = RunSpec("alt2", 3, "out", 100, "fast").command()
+    assert cmd[cmd.index("--recipe") + 1] == "paper" and cmd[cmd.index("--settings") + 1] == "alt2"
+    assert RunSpec("rel", 0, "out", 100, "fast", recipe="residual").command()[4:6] == ["--recipe", "residual"]
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    assert parser.parse_args(["--out", "x"]).recipe == "paper"

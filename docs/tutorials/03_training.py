@@ -11,8 +11,10 @@
 # Train a SAC agent with the paper's four-part curriculum, look at its logs in TensorBoard, and
 # resume the run.
 #
-# A run that completes the curriculum takes on the order of a million learning steps (hours on
-# a laptop). With `WHIPPLE_RL_TUTORIAL_SHORT=1` this tutorial trains a few hundred steps with a
+# This tutorial trains the paper's method (`--recipe paper`: the `prop` settings, the agent steering
+# alone); a run of it that completes the curriculum takes on the order of a million learning steps
+# (hours on a laptop). The default recipe of `whipple-rl train` (a residual agent on top of the LQR,
+# docs/training.md) completes it in tens of thousands. With `WHIPPLE_RL_TUTORIAL_SHORT=1` this tutorial trains a few hundred steps with a
 # shrunk preset and a shortened validation rule, so that every mechanism (validation, logs,
 # checkpoint, resume) runs once. The full form trains 200 000 steps, resumes to 400 000 (about an hour on
 # two cores) and is a start, not the end, of a curriculum. Outputs go to `tutorial-output/03/`.
@@ -20,9 +22,9 @@
 # The same from the command line:
 #
 # ```
-# whipple-rl train --settings prop --seed 0 --total-steps 2000000 --out runs/prop-0
+# whipple-rl train --recipe paper --seed 0 --total-steps 2000000 --out runs/prop-0
 # tensorboard --logdir runs/prop-0/logs
-# whipple-rl train --settings prop --seed 0 --total-steps 3000000 --out runs/prop-0 --resume
+# whipple-rl train --recipe paper --seed 0 --total-steps 3000000 --out runs/prop-0 --resume
 # ```
 
 # %%

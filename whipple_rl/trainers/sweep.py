@@ -2,8 +2,9 @@
 then tabulate the learning steps to the end of the curriculum per setting (mean, std; paper fig. 8)
 and plot them.
 
-Each run is ``whipple-rl train`` in its own process writing ``OUT/<settings>/seed<k>``; a finished
-grid can be re-tabulated with ``--report-only``.
+Each run is ``whipple-rl train`` in its own process writing ``OUT/<settings>/seed<k>``, with the
+``paper`` recipe unless ``--recipe`` says otherwise (the grid reproduces the paper's figure 8); a
+finished grid can be re-tabulated with ``--report-only``.
 """
 from __future__ import annotations
 
@@ -45,11 +46,12 @@ class RunSpec:
     total_steps: int
     preset: str
     extra: tuple = ()
+    recipe: str = "paper"   # trainers.recipes: what each run trains besides its settings
 
     def command(self) -> list[str]:
-        return [sys.executable, "-m", "whipple_rl.cli", "train", "--settings", self.settings, "--seed",
-                str(self.seed), "--total-steps", str(self.total_steps), "--out", self.out, "--preset",
-                self.preset, "--no-progress", *self.extra]
+        return [sys.executable, "-m", "whipple_rl.cli", "train", "--recipe", self.recipe, "--settings",
+                self.settings, "--seed", str(self.seed), "--total-steps", str(self.total_steps), "--out", self.out,
+                "--preset", self.preset, "--no-progress", *self.extra]
 
 
 def run_one(spec: RunSpec) -> dict:
@@ -147,6 +149,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="sweep folder (one sub-folder per run)")
     parser.add_argument("--total-steps", type=int, default=2_000_000, help="learning steps per run")
     parser.add_argument("--preset", default="fast", help="hyper-parameter preset of every run")
+    parser.add_argument("--recipe", default="paper", choices=("paper", "residual"),
+                        help="what every run trains besides its settings (trainers.recipes; default paper, "
+                             "the paper's method, as its figure 8)")
     parser.add_argument("--backend", choices=["local", "ray"], default="local")
     parser.add_argument("--address", default=None, help="Ray cluster address (default: start a local Ray)")
     parser.add_argument("--jobs", type=int, default=1,
@@ -169,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"whipple-rl sweep: error: {exc}", file=sys.stderr)
         return 2
     extra = ("--standin-env", "--workers", "1") if args.standin_env else ()
-    specs = [RunSpec(s, k, str(Path(args.out) / s / f"seed{k}"), args.total_steps, args.preset, extra)
+    specs = [RunSpec(s, k, str(Path(args.out) / s / f"seed{k}"), args.total_steps, args.preset, extra, args.recipe)
              for s in settings for k in seeds]
     failed = []
     if not args.report_only:
