@@ -9,6 +9,7 @@ import argparse
 import importlib
 import json
 import logging
+import os
 import sys
 
 SECTIONS = ("whipple_rl.bicycle.bench", "whipple_rl.paths.bench", "whipple_rl.envs.bench",
@@ -36,6 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.json:  # TorchRL logs INFO lines (e.g. a replay buffer's storage) to stdout: keep it one JSON object
+        # RL_LOGGING_LEVEL is read when torchrl is first imported (here or in a worker process)
+        os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")
         logging.getLogger("torchrl").setLevel(logging.WARNING)
     result = collect(quick=args.quick)
     if args.json:
