@@ -61,11 +61,16 @@ def test_bench_json_keeps_stdout_one_json_object(monkeypatch, capsys):
         return {"control_steps_per_s": 1.0}
 
     monkeypatch.setattr(cli_bench, "collect", collect)
+    monkeypatch.delenv("RL_LOGGING_LEVEL", raising=False)
     torchrl_logger.addHandler(handler)
     try:
         assert cli_bench.run(argparse.Namespace(json=True, quick=True)) == 0
         assert json.loads(capsys.readouterr().out) == {"control_steps_per_s": 1.0}
         assert seen.getvalue() == ""
+        # read by torchrl where it is imported later: the training section's worker processes
+        import os
+
+        assert os.environ["RL_LOGGING_LEVEL"] == "WARNING"
     finally:
         torchrl_logger.removeHandler(handler)
         torchrl_logger.setLevel(level)
