@@ -102,7 +102,8 @@ def test_validation_helper_rides_as_one_process_would():
     assert not helper.is_alive()
 
 
-@pytest.mark.parametrize("flag, expected", [([], False), (["--validation-helper", "on"], True),
+@pytest.mark.parametrize("flag, expected", [([], True), (["--recipe", "paper"], False),
+                                            (["--recipe", "paper", "--validation-helper", "on"], True),
                                             (["--validation-helper", "off"], False)])
 def test_train_cli_validation_helper_flag(tmp_path, flag, expected):
     import argparse
