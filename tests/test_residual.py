@@ -239,12 +239,18 @@ def test_export_reschedules_a_shipped_residual_agent(tmp_path, plausible_observa
     if not SHIPPED_AGENTS["pretrained"].is_file():
         pytest.skip("no shipped agent")
     shipped = float(read_policy_metadata(SHIPPED_AGENTS["pretrained"]).get("residual_speed_power") or 0.0)
-    plain, meta = export_run("pretrained", tmp_path / "u.pt", speed_power=0.0)
+    with pytest.warns(UserWarning, match="not symmetrised"):   # the shipped file is symmetrised
+        plain, meta = export_run("pretrained", tmp_path / "u.pt", speed_power=0.0)
     assert meta["residual_speed_power"] == 0.0 and "trained_residual_speed_power" not in meta   # trained so
     assert meta["source"] == "pretrained" and meta["training_steps"] == read_meta_steps()
     scheduled, meta = export_run(plain, tmp_path / "s.pt", speed_power=2.0)
     assert meta["residual_speed_power"] == 2.0 and meta["trained_residual_speed_power"] == 0.0
-    as_trained, meta = export_run("pretrained", tmp_path / "a.pt")
+    with pytest.warns(UserWarning, match="not symmetrised"):
+        as_trained, meta = export_run("pretrained", tmp_path / "a.pt")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)   # kept symmetrised: nothing to warn about
+        warnings.filterwarnings("ignore", message="No complete tensor")   # torch.export's own
+        export_run("pretrained", tmp_path / "k.pt", symmetrize=True)
     assert meta["residual_speed_power"] == shipped == 2.0 and meta["trained_residual_speed_power"] == 0.0
     obs = torch.as_tensor(plausible_observations("relcurv", 16), dtype=torch.float32)
     at = speed_index("relcurv")

@@ -75,7 +75,8 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
 
     source: a run folder, a trainer file (``deployed.pt``, ``checkpoint.pt``, a validated snapshot), or
     a policy file exported from a trainer actor (a path, ``"pretrained"``, ``"pretrained-prop"``:
-    its network is exported anew). symmetrize: write the mirror-symmetrised actor instead
+    its network is exported anew; a symmetrised file without ``symmetrize`` warns that the
+    symmetrisation is not kept). symmetrize: write the mirror-symmetrised actor instead
     (``trainers.agent.SymmetrizedActor``); the metadata then says ``mirror_symmetrized: true``.
     speed_power: for a residual agent, the exponent of its correction's speed schedule
     (``trainers.residual.speed_scale``; None: as trained); the metadata records it as
@@ -106,7 +107,14 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
                              f"actor ({exc})") from None
         if out is None:
             raise ValueError(f"{str(source)!r} is a policy file: pass --out for the file to write")
-        earlier = {k: v for k, v in read_policy_metadata(source).items() if k not in _WRITTEN_ANEW}
+        source_meta = read_policy_metadata(source)
+        earlier = {k: v for k, v in source_meta.items() if k not in _WRITTEN_ANEW}
+        if source_meta.get("mirror_symmetrized") and not symmetrize:
+            import warnings
+
+            warnings.warn(f"{str(source)!r} is mirror-symmetrised; the file written holds its network as trained, "
+                          f"not symmetrised (pass symmetrize=True, --symmetrize, to keep the symmetrisation)",
+                          stacklevel=2)
     info = {**earlier, **{k: v for k, v in record.items() if k not in ("net_state", "format", "version")}}
     if speed_power is not None and not record.get("residual_prior"):
         raise ValueError(f"--residual-speed-power: {str(source)!r} is not a residual agent (no residual_prior)")
