@@ -354,10 +354,10 @@ def main(argv: list[str] | None = None) -> int:
         from whipple_rl.settings import get_settings
 
         from whipple_rl.trainers.presets import Preset
-        from whipple_rl.trainers.recipes import DEFAULT_RECIPE, get_recipe
+        from whipple_rl.trainers.recipes import default_recipe_name, get_recipe
         from whipple_rl.trainers.trainer import TrainConfig
 
-        recipe = get_recipe(args.recipe or ("paper" if args.standin_env else DEFAULT_RECIPE))
+        recipe = get_recipe(args.recipe or default_recipe_name(args.standin_env))
         args.recipe = recipe.name
         if args.settings is None:
             args.settings = recipe.settings
@@ -366,9 +366,7 @@ def main(argv: list[str] | None = None) -> int:
         preset = build_preset(args.preset, parse_overrides(args.preset_arg, Preset, "--preset-arg",
                                                            {"name": "--preset"}), recipe)
         asked = parse_overrides(args.train_arg, TrainConfig, "--train-arg", RESERVED_TRAIN_FIELDS)
-        train_args = {**{k: v for k, v in recipe.train_fields().items() if k != "settings"}, **asked}
-        if train_args.get("residual_lqr_deg") is None and "export_speed_power" not in asked:
-            train_args["export_speed_power"] = None   # the recipe's schedule is for a residual agent only
+        train_args = {k: v for k, v in recipe.train_fields(**asked).items() if k != "settings"}
         TrainConfig(**train_args)              # a bad value fails here, before any training
         defaults = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
         get = lambda k: train_args.get(k, defaults[k])   # noqa: E731

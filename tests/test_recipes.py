@@ -65,3 +65,13 @@ def test_recipe_applies_its_critic_choice_to_a_preset():
     assert RECIPES["paper"].apply_to(fast) is fast
     assert RECIPES["residual"].train_fields() == {"settings": "relcurv", "residual_lqr_deg": 20.0, "val_helper": True,
                                                   "export_symmetrize": True, "export_speed_power": 2.0}
+    # the recipe's speed schedule is for a residual agent only; an explicit one stays (and is refused later)
+    assert RECIPES["residual"].train_fields(residual_lqr_deg=None)["export_speed_power"] is None
+    assert RECIPES["residual"].train_fields(residual_lqr_deg=None, export_speed_power=3.0)["export_speed_power"] == 3.0
+    assert RECIPES["residual"].train_fields(residual_lqr_deg=10.0)["export_speed_power"] == 2.0
+
+
+def test_default_recipe_name_is_residual_but_paper_on_the_standin_env():
+    from whipple_rl.trainers.recipes import default_recipe_name
+
+    assert default_recipe_name() == DEFAULT_RECIPE == "residual" and default_recipe_name(standin=True) == "paper"

@@ -114,27 +114,28 @@ def resolve_recipe(args: argparse.Namespace) -> None:
     ``settings``, ``residual_lqr`` (0 becomes None: off), ``critic_layer_norm``, ``validation_helper``,
     ``export_symmetrize`` and ``export_speed_power`` (-1 becomes None: as trained; the recipe's
     power applies to a residual agent only). A run on the stand-in env (a test seam) defaults to the ``paper`` recipe."""
-    from .recipes import DEFAULT_RECIPE, get_recipe
+    from .recipes import default_recipe_name, get_recipe
 
-    if args.recipe is None:
-        args.recipe = "paper" if getattr(args, "standin_env", False) else DEFAULT_RECIPE
-    recipe = get_recipe(args.recipe)
-    if args.settings is None:
-        args.settings = recipe.settings
-    if args.residual_lqr is None:
-        args.residual_lqr = recipe.residual_lqr_deg
-    elif args.residual_lqr == 0:
-        args.residual_lqr = None
+    recipe = get_recipe(args.recipe or default_recipe_name(getattr(args, "standin_env", False)))
+    args.recipe = recipe.name
+    asked = {}
+    if args.settings is not None:
+        asked["settings"] = args.settings
+    if args.residual_lqr is not None:
+        asked["residual_lqr_deg"] = args.residual_lqr or None          # 0: off
+    if args.validation_helper is not None:
+        asked["val_helper"] = args.validation_helper == "on"
+    if args.export_symmetrize is not None:
+        asked["export_symmetrize"] = args.export_symmetrize == "on"
+    if args.export_speed_power is not None:
+        asked["export_speed_power"] = None if args.export_speed_power == -1 else args.export_speed_power
+    fields = recipe.train_fields(**asked)
+    args.settings, args.residual_lqr = fields["settings"], fields["residual_lqr_deg"]
+    args.validation_helper = "on" if fields["val_helper"] else "off"
+    args.export_symmetrize = "on" if fields["export_symmetrize"] else "off"
+    args.export_speed_power = fields["export_speed_power"]
     if args.critic_layer_norm is None and recipe.critic_layer_norm is not None:
         args.critic_layer_norm = "on" if recipe.critic_layer_norm else "off"
-    if args.validation_helper is None:
-        args.validation_helper = "on" if recipe.val_helper else "off"
-    if args.export_symmetrize is None:
-        args.export_symmetrize = "on" if recipe.export_symmetrize else "off"
-    if args.export_speed_power is None:   # the recipe's schedule, for a residual agent only
-        args.export_speed_power = recipe.export_speed_power if args.residual_lqr is not None else None
-    elif args.export_speed_power == -1:
-        args.export_speed_power = None
 
 
 def config_from_args(args: argparse.Namespace):

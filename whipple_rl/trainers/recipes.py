@@ -43,11 +43,16 @@ class Recipe:
     export_symmetrize: bool = False
     export_speed_power: float | None = None
 
-    def train_fields(self) -> dict:
-        """The ``TrainConfig`` fields this recipe sets (the preset aside, see ``apply_to``)."""
-        return {"settings": self.settings, "residual_lqr_deg": self.residual_lqr_deg,
-                "val_helper": self.val_helper, "export_symmetrize": self.export_symmetrize,
-                "export_speed_power": self.export_speed_power}
+    def train_fields(self, **overrides) -> dict:
+        """The ``TrainConfig`` fields this recipe sets (the preset aside, see ``apply_to``), updated with
+        ``overrides``. The recipe's ``export_speed_power`` is for a residual agent only: it becomes None
+        where the fields end without ``residual_lqr_deg``, unless ``overrides`` set it."""
+        fields = {"settings": self.settings, "residual_lqr_deg": self.residual_lqr_deg,
+                  "val_helper": self.val_helper, "export_symmetrize": self.export_symmetrize,
+                  "export_speed_power": self.export_speed_power, **overrides}
+        if fields["residual_lqr_deg"] is None and "export_speed_power" not in overrides:
+            fields["export_speed_power"] = None
+        return fields
 
     def apply_to(self, preset: Preset) -> Preset:
         """``preset`` with this recipe's critic choice (unchanged where the recipe leaves it to the preset)."""
@@ -63,6 +68,12 @@ RECIPES = {
 }
 #: the recipe of a plain ``whipple-rl train``
 DEFAULT_RECIPE = "residual"
+
+
+def default_recipe_name(standin: bool = False) -> str:
+    """The recipe of a run that names none: ``DEFAULT_RECIPE``; on the stand-in env (a test seam, which
+    has no LQR to be residual to) ``paper``."""
+    return "paper" if standin else DEFAULT_RECIPE
 
 
 def get_recipe(name: str) -> Recipe:
