@@ -5,6 +5,7 @@
     python benchmarks/learning.py ... --keep-validated      # also find the first agent at the paper's level
     python benchmarks/learning.py ... --quick               # 3 speeds, 1 random ride: a check, not a result
     python benchmarks/learning.py ... --preset-arg utd=0.5 --train-arg min_gap_complete=10000
+    python benchmarks/learning.py ... --randomize default   # train on randomised rides (judged nominal)
 
 Each seed trains in ``OUT/<settings>-<preset>-s<seed>/`` (the run folder of ``whipple-rl train``),
 one run at a time, with the library's ``whipple_rl.trainers.trainer.train``; a ``--minutes`` budget
@@ -38,7 +39,7 @@ RESERVED_TRAIN_FIELDS = {"settings": "--settings", "seed": "--seeds", "total_ste
                          "out_dir": "--out", "preset": "--preset / --preset-arg", "resume": "(automatic)",
                          "save_buffer": "--no-save-buffer", "keep_validated": "--keep-validated",
                          "progress": "--no-progress", "command": "(automatic)", "env_factory": "(not settable)",
-                         "for_part": "(not settable)", "lerp": "(not settable)"}
+                         "for_part": "(not settable)", "lerp": "(not settable)", "randomization": "--randomize"}
 RUN_RECORD = "benchmark.json"        # in each run folder: what the run was started with
 EVAL_CACHE = "learning-eval.json"    # in each run folder: its rides (resumable evaluation)
 RESULTS = "learning.json"
@@ -162,6 +163,12 @@ def check_run_record(run_dir: Path, record: dict) -> None:
     path.write_text(json.dumps(record, indent=1))
 
 
+def plain_train_args(train_args: dict) -> dict:
+    """``train_args`` as JSON data: tuples as lists, a ``DomainRandomization`` as its fields."""
+    return {k: (dataclasses.asdict(v) if dataclasses.is_dataclass(v) else list(v) if isinstance(v, tuple) else v)
+            for k, v in train_args.items()}
+
+
 def train_seed(args, seed: int, preset, train_args: dict, budget: dict, run_dir: Path) -> str:
     """Train (or resume) one seed to its budget; returns the run's state afterwards ("finished")."""
     from whipple_rl.trainers.trainer import TrainConfig, train
@@ -170,8 +177,7 @@ def train_seed(args, seed: int, preset, train_args: dict, budget: dict, run_dir:
     if state == "finished":
         say(f"seed {seed}: budget spent, not training ({run_dir})")
         return state
-    record = {"settings": args.settings, "preset": preset.to_dict(),
-              "train_args": {k: (list(v) if isinstance(v, tuple) else v) for k, v in train_args.items()},
+    record = {"settings": args.settings, "preset": preset.to_dict(), "train_args": plain_train_args(train_args),
               "standin_env": bool(args.standin_env)}
     check_run_record(run_dir, record)
     extra = dict(train_args)
@@ -331,6 +337,9 @@ def make_parser() -> argparse.ArgumentParser:
                    help="a TrainConfig field (JSON value), e.g. min_gap_complete=10000; repeatable")
     p.add_argument("--preset-arg", action="append", metavar="KEY=VALUE",
                    help="a Preset field (JSON value), e.g. utd=0.5 or hidden=[64,64]; repeatable")
+    p.add_argument("--randomize", default="none", metavar="NONE|PRESET|FILE.json",
+                   help="domain randomisation of the training rides, as 'whipple-rl train --randomize' "
+                        "(the evaluation rides stay nominal; default: none)")
     p.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS,
                    help="with --minutes: learning steps a run may reach at most")
     p.add_argument("--no-save-buffer", action="store_true",
@@ -354,6 +363,7 @@ def main(argv: list[str] | None = None) -> int:
         from whipple_rl.settings import get_settings
 
         from whipple_rl.trainers.presets import Preset
+        from whipple_rl.trainers.randomization import randomization_from_spec
         from whipple_rl.trainers.recipes import default_recipe_name, get_recipe
         from whipple_rl.trainers.trainer import TrainConfig
 
@@ -367,6 +377,9 @@ def main(argv: list[str] | None = None) -> int:
                                                            {"name": "--preset"}), recipe)
         asked = parse_overrides(args.train_arg, TrainConfig, "--train-arg", RESERVED_TRAIN_FIELDS)
         train_args = {k: v for k, v in recipe.train_fields(**asked).items() if k != "settings"}
+        randomization = randomization_from_spec(args.randomize)   # ValueError naming the choices
+        if randomization is not None:
+            train_args["randomization"] = randomization
         TrainConfig(**train_args)              # a bad value fails here, before any training
         defaults = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
         get = lambda k: train_args.get(k, defaults[k])   # noqa: E731
@@ -389,8 +402,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     config = {"command": args.command, "recipe": args.recipe, "settings": args.settings, "preset": preset.to_dict(), "seeds": seeds,
-              "budget": budget, "train_args": {k: (list(v) if isinstance(v, tuple) else v)
-                                               for k, v in train_args.items()},
+              "budget": budget, "train_args": plain_train_args(train_args),
               "keep_validated": bool(args.keep_validated), "save_buffer": not args.no_save_buffer}
     say(f"{len(seeds)} seed(s) of {args.settings}/{args.preset}, "
         + (f"{args.steps:,} steps" if args.steps is not None else f"{args.minutes:g} minutes") + " each -> "

@@ -106,6 +106,8 @@ def test_minimum_budget_and_refusals():
     (["--steps", "20000", "--train-arg", "seed=3"], "use --seeds"),
     (["--steps", "20000", "--seeds", "0,0"], "distinct"),
     (["--steps", "20000", "--baseline", "nosuch"], "unknown policy 'nosuch'"),
+    (["--steps", "20000", "--randomize", "nosuch"], "--randomize must be none, default"),
+    (["--steps", "20000", "--train-arg", "randomization=1"], "use --randomize"),
 ])
 def test_bad_input_is_refused_before_training(tmp_path, monkeypatch, capsys, argv, message):
     def no_training(*a, **k):
@@ -235,6 +237,30 @@ def test_seeds_train_whipple_rl_trains_default_recipe_unless_told(tmp_path, monk
                      "20000", "--no-eval", "--out", str(tmp_path / "c")]) == 0
     assert (seen[-1].settings, seen[-1].residual_lqr_deg) == ("rel", 10)
     assert cli.main(["--recipe", "nope", "--seeds", "0", "--steps", "20000", "--out", str(tmp_path / "d")]) == 2
+
+
+def test_randomize_reaches_the_trainer_and_the_run_record(tmp_path, monkeypatch):
+    """--randomize default trains on the named ranges (recorded as plain fields in the run's
+    benchmark.json and learning.json's config); without it the rides stay nominal."""
+    from whipple_rl.trainers import trainer as trainer_module
+    from whipple_rl.trainers.randomization import PRESETS as RANGES
+
+    seen = []
+
+    def fake_train(cfg, callbacks=None):
+        seen.append(cfg)
+        return trainer_module.TrainResult("done", 0, _fake_run(Path(cfg.out_dir), steps=cfg.total_steps))
+
+    monkeypatch.setattr(trainer_module, "train", fake_train)
+    base = ["--seeds", "0", "--steps", "20000", "--no-eval"]
+    assert cli.main(base + ["--randomize", "default", "--out", str(tmp_path / "a")]) == 0
+    assert seen[-1].randomization == RANGES["default"]
+    record = json.loads((tmp_path / "a" / "relcurv-fast-s0" / cli.RUN_RECORD).read_text())
+    assert record["train_args"]["randomization"]["mass_factor"] == list(RANGES["default"].mass_factor)
+    assert cli.main(base + ["--out", str(tmp_path / "b")]) == 0
+    assert seen[-1].randomization is None
+    assert "randomization" not in json.loads((tmp_path / "b" / "relcurv-fast-s0" / cli.RUN_RECORD).read_text())[
+        "train_args"]
 
 
 def test_minutes_budget_callback():
