@@ -265,8 +265,9 @@ def test_export_reschedules_a_shipped_residual_agent(tmp_path, plausible_observa
     with pytest.raises(ValueError, match="pass --out"):
         export_run("pretrained")
     if SHIPPED_AGENTS["pretrained-prop"].is_file():
-        with pytest.raises(ValueError, match="not a residual agent"):
+        with pytest.raises(ValueError, match="pretrained-prop.*needs a residual agent"):
             export_run("pretrained-prop", tmp_path / "p.pt", speed_power=2.0)
+        assert not (tmp_path / "p.pt").exists()
 
 
 def read_meta_steps():

@@ -116,8 +116,6 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
                           f"not symmetrised (pass symmetrize=True, --symmetrize, to keep the symmetrisation)",
                           stacklevel=2)
     info = {**earlier, **{k: v for k, v in record.items() if k not in ("net_state", "format", "version")}}
-    if speed_power is not None and not record.get("residual_prior"):
-        raise ValueError(f"--residual-speed-power: {str(source)!r} is not a residual agent (no residual_prior)")
     settings_name = settings or info.get("settings")
     if not settings_name:
         raise ValueError(f"{str(source)!r}: the checkpoint names no settings; pass --settings")
@@ -127,7 +125,10 @@ def export_run(source, out=None, settings=None, extra_meta=None, symmetrize=Fals
     meta.update(_run_summary(source))
     meta.update(extra_meta or {})
     meta["source"] = name if name in SHIPPED_AGENTS else str(source)
-    path = export_deployed(record, settings_name, out, meta, symmetrize=symmetrize, speed_power=speed_power)
+    try:   # export_deployed checks the schedule (a residual agent, a power in range) before writing
+        path = export_deployed(record, settings_name, out, meta, symmetrize=symmetrize, speed_power=speed_power)
+    except ValueError as exc:
+        raise ValueError(f"{str(source)!r}: {exc}") from None
     return path, read_policy_metadata(path)
 
 
