@@ -114,6 +114,16 @@ def test_draws_are_reproducible_and_within_the_ranges():
     assert DomainRandomization().draw(rng).pushes.pushes == ()
 
 
+def test_bicycle_drive_preset_is_defaults_bicycle_and_drive_without_noise_or_pushes():
+    full, part = PRESETS["default"], PRESETS["bicycle-drive"]
+    for name in ("mass_factor", "trail_factor", "p_factor", "d_factor"):
+        assert getattr(part, name) == getattr(full, name)
+    assert part.changes_bicycle() and randomization_from_spec("bicycle-drive") == part
+    draws = [part.draw(np.random.default_rng(s)) for s in range(20)]
+    assert all(d.noise_scale == 0.0 and d.pushes.pushes == () for d in draws)
+    assert len({d.drive.p_factor for d in draws}) == 20
+
+
 def test_bad_randomization_input(tmp_path):
     with pytest.raises(ValueError, match="mass_factor"):
         DomainRandomization(mass_factor=(-0.5, 1.2))
@@ -121,7 +131,7 @@ def test_bad_randomization_input(tmp_path):
         DomainRandomization(p_factor=(1.5, 0.5))
     with pytest.raises(ValueError, match="trail"):   # a trail factor that puts the contact beyond the wheelbase
         DomainRandomization(trail_factor=(1.0, 20.0))
-    with pytest.raises(ValueError, match="none, default or an existing .json file"):
+    with pytest.raises(ValueError, match="none, default, bicycle-drive or an existing .json file"):
         randomization_from_spec("heavy")
     bad = tmp_path / "r.json"
     bad.write_text(json.dumps({"mass": [1, 2]}))

@@ -32,8 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="store every transition with its mirror image (y -> -y, steering negated) in "
                              "the replay buffer")
     parser.add_argument("--randomize", default="none", metavar="NONE|PRESET|FILE.json",
-                        help="domain randomisation of the training rides: none (default), default (the named "
-                             "ranges of docs/robustness.md) or a JSON file of DomainRandomization fields; "
+                        help="domain randomisation of the training rides: none (default), default or "
+                             "bicycle-drive (the named ranges of docs/robustness.md) or a JSON file of DomainRandomization fields; "
                              "validation rides stay nominal")
     parser.add_argument("--init-actor", default=None, metavar="SOURCE",
                         help="start from a trained actor instead of a random one: 'pretrained', a run folder, "

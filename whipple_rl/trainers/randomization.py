@@ -5,7 +5,8 @@ gives one ride's changes as the scenario data of ``whipple_rl.scenarios`` (``Bic
 ``DriveChange``, ``LateralPushes``) and a noise scale. In each collector worker, ``RandomizeRides``
 (a transform) draws before every reset and hands the draw to the base env
 (``WhippleBicycleEnv.set_bicycle``) and to the worker's ``SensorNoise``. Validation rides stay
-nominal. ``whipple-rl train --randomize default`` uses ``PRESETS["default"]``.
+nominal. ``whipple-rl train --randomize default`` uses ``PRESETS["default"]`` (``bicycle-drive``: its
+bicycle and drive ranges alone).
 """
 from __future__ import annotations
 
@@ -130,6 +131,9 @@ PRESETS: dict[str, DomainRandomization] = {
     "default": DomainRandomization(mass_factor=(0.8, 1.3), trail_factor=(0.75, 1.25), p_factor=(0.5, 1.5),
                                    d_factor=(0.5, 1.5), noise_scale=(0.0, 4.0), push_rate=0.1,
                                    push_impulse=(0.0, 80.0)),
+    # the bicycle and steering-drive ranges of "default", without sensor noise and pushes
+    "bicycle-drive": DomainRandomization(mass_factor=(0.8, 1.3), trail_factor=(0.75, 1.25), p_factor=(0.5, 1.5),
+                                         d_factor=(0.5, 1.5)),
 }
 
 
