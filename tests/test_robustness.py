@@ -279,6 +279,18 @@ def test_a_ride_the_simulation_cannot_continue_is_a_solver_failure(monkeypatch):
     assert row["failures"]["solver"] == 1 and "could not initialise" in record["rides"][0]["message"]
 
 
+def test_without_a_bar_the_suite_prints_status_lines(capsys):
+    rb.run_suite([SteerIntoLeanPolicy()], labels=["lean"], families=[], plan=_tiny_plan(), workers=1,
+                 progress=False, status_every_s=0.0)
+    captured = capsys.readouterr()
+    assert "robustness:" not in captured.out          # stdout stays for --json
+    lines = [line for line in captured.err.splitlines() if line.startswith("robustness:")]
+    assert lines and lines[-1].startswith("robustness: 1/1 rides") and "lean nominal" in lines[-1]
+    rb.run_suite([SteerIntoLeanPolicy()], labels=["lean"], families=[], plan=_tiny_plan(), workers=1,
+                 progress=False, status_every_s=None)
+    assert "robustness:" not in capsys.readouterr().err
+
+
 def test_user_scenarios_ride_beside_the_families():
     mine = [Scenario((ObservationNoise(std={"roll": 0.02}), heavier_rider(1.2)), name="noisy heavy")]
     record = rb.run_suite([SteerIntoLeanPolicy()], labels=["lean"], families=[], scenarios={"mine": mine},

@@ -29,7 +29,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--workers", type=int, default=None, help="processes (default: 2 or the core count)")
     parser.add_argument("--out", default="whipple-rl-robustness", help="output folder (default: ./whipple-rl-robustness)")
     parser.add_argument("--json", action="store_true", help="print robustness.json's results to stdout")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress bar: a status line on stderr about once a minute instead")
     parser.add_argument("--no-figures", action="store_true", help="write robustness.json only")
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -362,11 +363,14 @@ def summarise(rides: Sequence[dict]) -> list[dict]:
 
 def run_suite(policies: Sequence[Any], labels: Sequence[str] | None = None, quick: bool = False,
               plan: RidePlan | None = None, families: Sequence[str] | None = None, scenarios: dict | None = None,
-              settings: str | None = None, workers: int | None = None, progress: bool = True) -> dict:
+              settings: str | None = None, workers: int | None = None, progress: bool = True,
+              status_every_s: float | None = 60.0) -> dict:
     """Ride the suite for ``policies`` (specs for ``load_policy`` or picklable policy objects).
 
     quick: three levels per family and ``QUICK_PLAN`` (unless ``plan`` is given). workers: processes
-    (default ``min(2, cpu count)``; 1 rides in this process). Returns ``{"results": rows per cell,
+    (default ``min(2, cpu count)``; 1 rides in this process). progress: a tqdm bar over the rides;
+    without it a status line on stderr (rides done, run time) at most every ``status_every_s`` seconds of run
+    time and after the last ride (None: silent). Returns ``{"results": rows per cell,
     "rides": rows per ride, "wall_time_s", "quick", "families", "plan"}``.
     """
     from whipple_rl.evaluation.policies import load_policy
@@ -388,12 +392,20 @@ def run_suite(policies: Sequence[Any], labels: Sequence[str] | None = None, quic
         bar = tqdm(total=len(jobs), desc="robustness", unit="ride")
     start = time.perf_counter()
     rows: list[dict | None] = [None] * len(jobs)
+    done = [0, start]   # rides finished, time of the last status line
 
     def finished(k: int) -> None:
+        r = rows[k]
+        done[0] += 1
         if bar is not None:
-            r = rows[k]
             bar.update(1)
             bar.set_postfix_str(f"{r['policy'][-16:]} {r['family']} {r['level_label'][:18]}")
+        elif status_every_s is not None:
+            now = time.perf_counter()
+            if now - done[1] >= status_every_s or done[0] == len(jobs):
+                done[1] = now
+                print(f"robustness: {done[0]}/{len(jobs)} rides, {(now - start) / 60.0:.1f} min run time, last "
+                      f"{r['policy'][-24:]} {r['family']} {r['level_label']}", file=sys.stderr, flush=True)
 
     try:
         if workers == 1:
