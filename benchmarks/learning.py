@@ -164,8 +164,11 @@ def check_run_record(run_dir: Path, record: dict) -> None:
 
 
 def plain_train_args(train_args: dict) -> dict:
-    """``train_args`` as JSON data: tuples as lists, a ``DomainRandomization`` as its fields."""
-    return {k: (dataclasses.asdict(v) if dataclasses.is_dataclass(v) else list(v) if isinstance(v, tuple) else v)
+    """``train_args`` as the JSON data ``check_run_record`` compares with a run's saved record: tuples
+    as lists, a ``DomainRandomization`` as its ``to_dict()``."""
+    from whipple_rl.trainers.randomization import DomainRandomization
+
+    return {k: (v.to_dict() if isinstance(v, DomainRandomization) else list(v) if isinstance(v, tuple) else v)
             for k, v in train_args.items()}
 
 

@@ -257,6 +257,13 @@ def test_randomize_reaches_the_trainer_and_the_run_record(tmp_path, monkeypatch)
     assert seen[-1].randomization == RANGES["default"]
     record = json.loads((tmp_path / "a" / "relcurv-fast-s0" / cli.RUN_RECORD).read_text())
     assert record["train_args"]["randomization"]["mass_factor"] == list(RANGES["default"].mass_factor)
+    # the saved record matches the one a resume builds (the same --randomize continues the run)
+    resumed = {**record, "train_args": {**record["train_args"],
+                                        **cli.plain_train_args({"randomization": RANGES["default"]})}}
+    cli.check_run_record(tmp_path / "a" / "relcurv-fast-s0", resumed)
+    with pytest.raises(ValueError, match="train_args"):   # other ranges do not
+        cli.check_run_record(tmp_path / "a" / "relcurv-fast-s0",
+                             {**record, "train_args": cli.plain_train_args({"randomization": RANGES["bicycle-drive"]})})
     assert cli.main(base + ["--out", str(tmp_path / "b")]) == 0
     assert seen[-1].randomization is None
     assert "randomization" not in json.loads((tmp_path / "b" / "relcurv-fast-s0" / cli.RUN_RECORD).read_text())[
