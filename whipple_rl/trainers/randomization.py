@@ -127,13 +127,12 @@ class DomainRandomization:
 
 
 #: named sets of ranges (``whipple-rl train --randomize NAME``)
+_DEFAULT = DomainRandomization(mass_factor=(0.8, 1.3), trail_factor=(0.75, 1.25), p_factor=(0.5, 1.5),
+                               d_factor=(0.5, 1.5), noise_scale=(0.0, 4.0), push_rate=0.1, push_impulse=(0.0, 80.0))
 PRESETS: dict[str, DomainRandomization] = {
-    "default": DomainRandomization(mass_factor=(0.8, 1.3), trail_factor=(0.75, 1.25), p_factor=(0.5, 1.5),
-                                   d_factor=(0.5, 1.5), noise_scale=(0.0, 4.0), push_rate=0.1,
-                                   push_impulse=(0.0, 80.0)),
+    "default": _DEFAULT,
     # the bicycle and steering-drive ranges of "default", without sensor noise and pushes
-    "bicycle-drive": DomainRandomization(mass_factor=(0.8, 1.3), trail_factor=(0.75, 1.25), p_factor=(0.5, 1.5),
-                                         d_factor=(0.5, 1.5)),
+    "bicycle-drive": dataclasses.replace(_DEFAULT, noise_scale=(0.0, 0.0), push_rate=0.0, push_impulse=(0.0, 0.0)),
 }
 
 
