@@ -392,19 +392,20 @@ def run_suite(policies: Sequence[Any], labels: Sequence[str] | None = None, quic
         bar = tqdm(total=len(jobs), desc="robustness", unit="ride")
     start = time.perf_counter()
     rows: list[dict | None] = [None] * len(jobs)
-    done = [0, start]   # rides finished, time of the last status line
+    done, last_status = 0, start   # rides finished, time of the last status line
 
     def finished(k: int) -> None:
+        nonlocal done, last_status
         r = rows[k]
-        done[0] += 1
+        done += 1
         if bar is not None:
             bar.update(1)
             bar.set_postfix_str(f"{r['policy'][-16:]} {r['family']} {r['level_label'][:18]}")
         elif status_every_s is not None:
             now = time.perf_counter()
-            if now - done[1] >= status_every_s or done[0] == len(jobs):
-                done[1] = now
-                print(f"robustness: {done[0]}/{len(jobs)} rides, {(now - start) / 60.0:.1f} min run time, last "
+            if now - last_status >= status_every_s or done == len(jobs):
+                last_status = now
+                print(f"robustness: {done}/{len(jobs)} rides, {(now - start) / 60.0:.1f} min run time, last "
                       f"{r['policy'][-24:]} {r['family']} {r['level_label']}", file=sys.stderr, flush=True)
 
     try:
