@@ -3,7 +3,9 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from whipple_rl.trainers.agent import build_sac, sac_update
+from torchrl.objectives import SoftUpdate
+
+from whipple_rl.trainers.agent import PolyakUpdate, build_sac, sac_update
 from whipple_rl.trainers.compiled_loss import LOSS_KEYS, CompiledSACLoss
 from whipple_rl.trainers.presets import PRESETS
 
@@ -21,9 +23,9 @@ def _batch(seed: int) -> TensorDict:
                                 "done": done, "terminated": done.clone()}}, [BATCH])
 
 
-def _parts(fused: bool):
+def _parts(fast: bool, preset=PRESET):
     torch.manual_seed(0)
-    return build_sac(N_OBS, PRESET, obs_scale=[0.5] * N_OBS, fused=fused)
+    return build_sac(N_OBS, preset, obs_scale=[0.5] * N_OBS, fast=fast)
 
 
 def _params(sac) -> dict:
@@ -61,6 +63,77 @@ def test_fast_update_makes_the_eager_parameter_updates(runs):
     # the updates moved the parameters (the comparison above is not between two untouched copies)
     fresh = _params(_parts(False))
     assert any(not torch.allclose(fresh[k], pe[k]) for k in pe)
+
+
+@pytest.mark.parametrize("layer_norm", [False, True])
+def test_fast_backward_gives_every_eager_gradient(layer_norm):
+    """One backward pass through the compiled loss: the gradient of every parameter (actor, both Q
+    networks, entropy coefficient) is the eager one, with plain and with LayerNorm critics (the
+    compile options change which forward values the backward reads)."""
+    preset = PRESET.with_(critic_layer_norm=layer_norm)
+    grads = {}
+    for name, sac, loss_fn in (("eager", eager := _parts(False, preset), eager.loss),
+                               ("fast", fast := _parts(True, preset), CompiledSACLoss(fast.loss))):
+        torch.manual_seed(3)
+        out = loss_fn(_batch(11))
+        (out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]).backward()
+        grads[name] = {k: p.grad for k, p in sac.loss.named_parameters()}
+    assert grads["eager"].keys() == grads["fast"].keys()
+    for key, g in grads["eager"].items():
+        assert g is not None and grads["fast"][key] is not None, key
+        torch.testing.assert_close(grads["fast"][key], g, rtol=1e-4, atol=1e-6, msg=key)
+
+
+def test_two_compiled_losses_in_one_process_each_run_their_own():
+    """A second ``CompiledSACLoss`` of other networks in the same process compiles its own graph
+    (the compiled graph does not check the loss module's attributes) and computes its own losses."""
+    for hidden in ((24, 24), (8, 8)):
+        sac = _parts(True, PRESET.with_(hidden=hidden))
+        torch.manual_seed(4)
+        fast = CompiledSACLoss(sac.loss)(_batch(5))
+        torch.manual_seed(4)
+        eager = sac.loss(_batch(5))
+        for key in LOSS_KEYS:
+            torch.testing.assert_close(fast[key], eager[key], rtol=1e-4, atol=1e-5, msg=(hidden, key))
+
+
+def test_compiled_calls_leave_the_loss_module_as_eager_calls_do():
+    """The compiled graph does not check the loss module's attributes, so it must not change them:
+    after compiled updates (a state dict read between them, as a checkpoint does) the module's
+    attributes, buffers and state-dict keys are those after eager updates."""
+    def layout(sac):
+        loss = sac.loss
+        return sorted(vars(loss)), sorted(dict(loss.named_buffers())), sorted(loss.state_dict())
+
+    eager, fast = _parts(False), _parts(True)
+    compiled = CompiledSACLoss(fast.loss)
+    for i in range(3):
+        sac_update(eager, _batch(i))
+        sac_update(fast, _batch(i), loss_fn=compiled)
+        assert layout(fast) == layout(eager), i
+
+
+def test_polyak_update_moves_the_targets_as_softupdate():
+    """``PolyakUpdate`` (the fast parts' target update) moves the loss's own target parameters as
+    TorchRL's ``SoftUpdate`` does; a tau outside (0, 1] is refused."""
+    a, b = _parts(False), _parts(True)
+    assert isinstance(a.target_updater, SoftUpdate) and isinstance(b.target_updater, PolyakUpdate)
+    for sac in (a, b):   # move the sources away from the targets
+        with torch.no_grad():
+            for p in sac.loss.qvalue_network_params.flatten_keys().values():
+                p.add_(0.1)
+    before = {k: v.clone() for k, v in b.loss.target_qvalue_network_params.flatten_keys().items()}
+    a.target_updater.step()
+    b.target_updater.step()
+    ta = a.loss.target_qvalue_network_params.flatten_keys()
+    tb = b.loss.target_qvalue_network_params.flatten_keys()
+    moved = {k for k, v in b.loss.qvalue_network_params.flatten_keys().items() if isinstance(v, torch.nn.Parameter)}
+    assert moved and moved != set(before)   # the fixed observation scale is a buffer
+    for key in before:   # parameters move, buffers stay, in both
+        assert torch.equal(tb[key], before[key]) == (key not in moved), key
+        torch.testing.assert_close(tb[key], ta[key], rtol=0, atol=1e-7, msg=key)
+    with pytest.raises(ValueError, match="tau"):
+        PolyakUpdate(b.loss, tau=0.0)
 
 
 def test_uncompiled_wrapper_is_the_eager_loss():

@@ -77,6 +77,31 @@ class ScaledQ(nn.Module):
         return self.mlp(torch.cat([self.scale(obs), action], dim=-1))
 
 
+class PolyakUpdate(SoftUpdate):
+    """TorchRL's ``SoftUpdate(loss, tau=tau)`` (target <- target + tau (source - target) for each
+    parameter of the loss's two Q networks, dimensionless ``tau``, e.g. 0.005) with a ``step`` that
+    makes one in-place ``lerp_`` per parameter tensor. ``SoftUpdate.step`` walks its tensordicts on
+    each call (about 0.23 ms per update on a 2-core AMD EPYC VM, 0.03 ms here), which matters once
+    the rest of the update is compiled (``trainers.compiled_loss``). Buffers (the fixed observation
+    scale) stay, as in ``SoftUpdate``."""
+
+    def __init__(self, loss: SACLoss, tau: float) -> None:
+        if not 0.0 < float(tau) <= 1.0:
+            raise ValueError(f"tau must be in (0, 1], got {tau!r}")
+        super().__init__(loss, tau=float(tau))
+        source = loss.qvalue_network_params.flatten_keys()
+        target = loss.target_qvalue_network_params.flatten_keys()
+        self.pairs = [(target.get(key), source.get(key)) for key in source.keys()
+                      if isinstance(source.get(key), nn.Parameter)]
+        self.weight = 1.0 - self.eps   # as SoftUpdate
+
+    @torch.no_grad()
+    def step(self) -> None:
+        """Move every target parameter a fraction ``tau`` towards its source, in place."""
+        for target, source in self.pairs:
+            target.lerp_(source, self.weight)
+
+
 @dataclass
 class SACParts:
     """The learner's parts: actor (stochastic, TorchRL), loss (incl. critics, targets, alpha),
@@ -84,7 +109,7 @@ class SACParts:
 
     actor: ProbabilisticActor
     loss: SACLoss
-    target_updater: SoftUpdate
+    target_updater: SoftUpdate   # or its PolyakUpdate
     optim_actor: torch.optim.Optimizer
     optim_critic: torch.optim.Optimizer
     optim_alpha: torch.optim.Optimizer
@@ -105,11 +130,13 @@ def build_actor(n_obs: int, hidden: tuple[int, ...], limit: float = STEER_LIMIT,
 
 
 def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=None,
-              fused: bool = False) -> SACParts:
+              fast: bool = False) -> SACParts:
     """All SAC parts for observations of length ``n_obs`` and hyper-parameters ``preset``; with
     ``obs_scale`` (see ``observation_scale``) actor and critics scale their observation input.
-    ``fused=True`` makes the three Adam optimisers PyTorch's fused implementation (one kernel per
-    step instead of a loop over the parameters; the same Adam to float tolerance)."""
+    ``fast=True`` (the parts of the compiled update, ``trainers.compiled_loss``) makes the three Adam
+    optimisers PyTorch's fused implementation (one kernel per step instead of a loop over the
+    parameters) and the target update a ``PolyakUpdate`` instead of TorchRL's ``SoftUpdate``: the
+    same Adam and the same soft update to float tolerance."""
     actor, net = build_actor(n_obs, preset.hidden, limit, obs_scale)
     norm = preset.critic_layer_norm
     q_net = (_mlp(n_obs + 1, 1, preset.hidden, norm) if obs_scale is None
@@ -123,8 +150,8 @@ def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=
                    target_entropy="auto" if preset.target_entropy is None else float(preset.target_entropy),
                    delay_qvalue=True)
     loss.make_value_estimator(gamma=preset.gamma)
-    updater = SoftUpdate(loss, tau=preset.tau)
-    adam = {"lr": preset.lr, "fused": True} if fused else {"lr": preset.lr}
+    updater = PolyakUpdate(loss, tau=preset.tau) if fast else SoftUpdate(loss, tau=preset.tau)
+    adam = {"lr": preset.lr, "fused": True} if fast else {"lr": preset.lr}
     optim_actor = torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), **adam)
     optim_critic = torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), **adam)
     optim_alpha = torch.optim.Adam([loss.log_alpha], **adam)

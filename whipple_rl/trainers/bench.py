@@ -5,7 +5,7 @@ Keys (one run measures them all, so their ratios are comparable):
 - ``sac_update_ms_eager``: one plain eager TorchRL update (``SACLoss``, three Adam optimisers, soft
   target update) with the ``fast`` preset's networks and batch, median over many updates (ms).
 - ``sac_update_ms``: the same update as ``whipple-rl train --compile`` runs it (``CompiledSACLoss``,
-  fused Adam), on the same batches (ms); ``sac_update_speedup`` = eager / fast.
+  fused Adam, ``PolyakUpdate``), on the same batches (ms); ``sac_update_speedup`` = eager / fast.
 - ``sac_compile_s``: the fast path's first update, i.e. its compilation (s).
 - ``sac_update_ms_eager_layer_norm``, ``sac_update_ms_layer_norm``: the same two with LayerNorm
   critics, the networks of the default ``residual`` recipe (``trainers.recipes``), in the same run.
@@ -13,7 +13,7 @@ Keys (one run measures them all, so their ratios are comparable):
   (``whipple-rl train`` defaults), from its summary.
 
 ``quick`` (for tests): fewer updates, no compilation (``sac_update_compiled`` is False and
-``sac_update_ms`` times the uncompiled wrapper with fused Adam) and a training run of a few hundred
+``sac_update_ms`` times the uncompiled wrapper with the fast parts) and a training run of a few hundred
 steps on the stand-in env, collected in-process.
 """
 from __future__ import annotations
@@ -73,7 +73,7 @@ def measure_sac_update(n_updates: int = 200, compile: bool = True, preset_name: 
         torch.manual_seed(0)
         eager = build_sac(N_OBS, preset, obs_scale=[1.0] * N_OBS)
         torch.manual_seed(0)
-        fast = build_sac(N_OBS, preset, obs_scale=[1.0] * N_OBS, fused=True)
+        fast = build_sac(N_OBS, preset, obs_scale=[1.0] * N_OBS, fast=True)
         loss_fn = CompiledSACLoss(fast.loss, compile=compile)
         t0 = time.perf_counter()
         sac_update(fast, batches[0], loss_fn=loss_fn)

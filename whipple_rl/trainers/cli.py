@@ -68,7 +68,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "off: plain ReLU layers; default: the recipe's (residual: on; paper: the preset's)")
     parser.add_argument("--compile", action="store_true",
                         help="run the SAC loss under torch.compile with fused Adam: the same updates, "
-                             "faster once compiled (the first update compiles, about a minute on 2 cores)")
+                             "about 2.5 times faster once compiled (the first update compiles: tens of seconds on 2 cores)")
     parser.add_argument("--validation-helper", choices=("on", "off"), default=None,
                         help="on: a second process rides half of each validation's rides at the same time "
                              "(validation.ValidationHelper); default: the recipe's")

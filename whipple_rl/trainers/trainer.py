@@ -215,7 +215,7 @@ class Trainer:
             raise ValueError(f"the randomization changes the bicycle, but {type(base).__name__} has no "
                              "set_bicycle (randomize only noise_scale with this env)")
         self.obs_scale = observation_scale(cfg.settings, self.n_obs) if p.scale_observations else None
-        self.sac = build_sac(self.n_obs, p, limit=self.limit, obs_scale=self.obs_scale, fused=cfg.compile_update)
+        self.sac = build_sac(self.n_obs, p, limit=self.limit, obs_scale=self.obs_scale, fast=cfg.compile_update)
         self.loss_fn = CompiledSACLoss(self.sac.loss, compile=True) if cfg.compile_update else None
         self.curriculum = Curriculum(cfg.n_dec, cfg.for_part, cfg.lerp)
         if cfg.start_part not in (1, 2, 3, 4):
