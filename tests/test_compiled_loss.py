@@ -13,6 +13,14 @@ N_OBS, BATCH = 12, 64
 PRESET = PRESETS["fast"].with_(hidden=(32, 32), batch_size=BATCH)
 
 
+@pytest.fixture(autouse=True)
+def fresh_compile_cache():
+    """Each CompiledSACLoss compiles a graph of its own, and PyTorch compiles at most 8 of one
+    function per process (later ones run eagerly): each test starts without the others' graphs."""
+    torch.compiler.reset()
+    yield
+
+
 def _batch(seed: int) -> TensorDict:
     g = torch.Generator().manual_seed(seed)
     done = torch.rand(BATCH, 1, generator=g) < 0.1
@@ -84,17 +92,19 @@ def test_fast_backward_gives_every_eager_gradient(layer_norm):
         torch.testing.assert_close(grads["fast"][key], g, rtol=1e-4, atol=1e-6, msg=key)
 
 
-def test_two_compiled_losses_in_one_process_each_run_their_own():
-    """A second ``CompiledSACLoss`` of other networks in the same process compiles its own graph
-    (the compiled graph does not check the loss module's attributes) and computes its own losses."""
-    for hidden in ((24, 24), (8, 8)):
-        sac = _parts(True, PRESET.with_(hidden=hidden))
+@pytest.mark.parametrize("other", [dict(hidden=(8, 8)), dict(critic_layer_norm=True), dict(gamma=0.9)])
+def test_two_compiled_losses_in_one_process_each_run_their_own(other):
+    """A second ``CompiledSACLoss`` in the same process, with networks of other shapes, other layers,
+    or the same networks and another discount, compiles its own graph (the compiled graph does not
+    check the loss module's attributes) and computes its own losses."""
+    for preset in (PRESET.with_(hidden=(24, 24)), PRESET.with_(**{"hidden": (24, 24), **other})):
+        sac = _parts(True, preset)
         torch.manual_seed(4)
         fast = CompiledSACLoss(sac.loss)(_batch(5))
         torch.manual_seed(4)
         eager = sac.loss(_batch(5))
         for key in LOSS_KEYS:
-            torch.testing.assert_close(fast[key], eager[key], rtol=1e-4, atol=1e-5, msg=(hidden, key))
+            torch.testing.assert_close(fast[key], eager[key], rtol=1e-4, atol=1e-5, msg=(preset, key))
 
 
 def test_compiled_calls_leave_the_loss_module_as_eager_calls_do():

@@ -22,8 +22,9 @@ thread, on a 2-core AMD EPYC VM):
   arguments, of PyTorch's global state and of the parameters' shapes and dtypes stay. Safe because
   nothing changes a loss module's structure or Python attributes after it is built (the parameters
   change in place and are read at each call), nor TorchRL's or tensordict's globals, and because each
-  ``CompiledSACLoss`` passes its own number into the graph (``instance``), so that a second loss
-  module in the same process compiles a graph of its own instead of running the first one's.
+  ``CompiledSACLoss`` passes its own number into the graph and compares it with its own
+  (``instance``), a check that stays, so that a second loss module in the same process compiles a
+  graph of its own instead of running the first one's with the first one's constants.
   Without those checks a graph also repeats, at every call, what its first call changed in the
   module: ``SACLoss`` registers its ``target_entropy`` buffer on first use, and a graph traced
   then deleted it again at each call (a run's next checkpoint failed). ``CompiledSACLoss``
@@ -97,6 +98,10 @@ class CompiledSACLoss:
         graph does not check them; parameters changed in place are fine).
     compile: False runs the eager ``loss`` (same interface; for machines where compiling fails).
 
+    Each instance compiles a graph of its own; PyTorch compiles at most 8 graphs of one function per
+    process, so a ninth instance runs eagerly (with a warning) unless ``torch.compiler.reset()``
+    cleared the earlier ones.
+
     Only the entries ``SAMPLE_KEYS`` of a sample are read, and ``"steps_to_next_obs"`` when it has one. The batch size must stay the same between
     calls (a new batch size compiles again). The first call and the first backward pass through its
     result compile (the trainer reports the first update's time as ``profile_seconds["compile"]``).
@@ -113,6 +118,8 @@ class CompiledSACLoss:
                          if self.compiled else self._losses)
 
     def _losses(self, instance, observation, action, next_observation, reward, done, terminated, steps=None):
+        if instance != self.instance:   # never true: makes the graph check which instance it belongs to
+            raise RuntimeError("a compiled SAC loss graph was called for another CompiledSACLoss")
         sample = TensorDict({"observation": observation, "action": action,
                              "next": {"observation": next_observation, "reward": reward, "done": done,
                                       "terminated": terminated}},
