@@ -46,7 +46,6 @@ from __future__ import annotations
 import itertools
 
 import torch
-from functorch.compile import default_partition
 from tensordict import TensorDict, TensorDictBase
 from torch._inductor.custom_graph_pass import CustomPartitionerFn
 from torchrl.objectives import SACLoss
@@ -67,6 +66,8 @@ class SaveForwardValues(CustomPartitionerFn):
     docstring for why (bool masks are slow on CPU)."""
 
     def __call__(self, gm, joint_inputs, **kwargs):
+        from functorch.compile import default_partition   # here: its import takes about 0.4 s
+
         kwargs.pop("compiler", None)   # default_partition takes no compiler argument
         return default_partition(gm, joint_inputs, **kwargs)
 
