@@ -80,8 +80,8 @@ def keep_parameter_shape_guards(guard_entries) -> list[bool]:
     PyTorch's global state (grad mode, ...) and the parameters' shape and dtype checks; drops those
     on nn modules' Python attributes and on the globals of the code traced (TorchRL's and
     tensordict's functions and flags, which nothing changes during a run)."""
-    return [(not entry.is_global and not entry.orig_guard.source.is_unspecialized_nn_module())
-            or (entry.guard_type == "TENSOR_MATCH" and not entry.is_global)
+    return [not entry.is_global
+            and (entry.guard_type == "TENSOR_MATCH" or not entry.orig_guard.source.is_unspecialized_nn_module())
             for entry in guard_entries]
 
 
