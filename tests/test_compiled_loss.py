@@ -73,6 +73,28 @@ def test_fast_update_makes_the_eager_parameter_updates(runs):
     assert any(not torch.allclose(fresh[k], pe[k]) for k in pe)
 
 
+
+@pytest.mark.parametrize("layer_norm", [False, True])
+def test_fast_updates_draw_the_eager_random_numbers(layer_norm):
+    """Updates one after the other from one seed, with no reseeding between them (as in training,
+    where the replay buffer draws its samples from the same generator): the compiled updates draw
+    exactly the eager ones' random numbers, so the generator ends in the same state and every
+    update's losses match. Fails if the compiled backward draws noise of its own."""
+    preset = PRESET.with_(critic_layer_norm=layer_norm)
+    eager, fast = _parts(False, preset), _parts(True, preset)
+    compiled = CompiledSACLoss(fast.loss)
+    for sac, loss_fn in ((fast, compiled), (eager, None)):   # compile first, from the same state
+        torch.manual_seed(20)
+        sac_update(sac, _batch(0), loss_fn=loss_fn)
+    states, losses = {}, {"eager": [], "fast": []}
+    for name, sac, loss_fn in (("eager", eager, None), ("fast", fast, compiled)):
+        torch.manual_seed(21)
+        for i in range(1, 4):
+            losses[name].append(sac_update(sac, _batch(i), loss_fn=loss_fn)["loss_actor"].detach())
+        states[name] = torch.get_rng_state()
+    assert torch.equal(states["fast"], states["eager"])
+    torch.testing.assert_close(losses["fast"], losses["eager"], rtol=1e-4, atol=1e-5)
+
 @pytest.mark.parametrize("layer_norm", [False, True])
 def test_fast_backward_gives_every_eager_gradient(layer_norm):
     """One backward pass through the compiled loss: the gradient of every parameter (actor, both Q

@@ -39,7 +39,9 @@ default-recipe runs (compile included; docs/training.md), more in longer runs.
 
 It draws the actor's reparameterised noise with PyTorch's own generator (``fallback_random``), so a
 compiled update computes the eager update's losses and parameter changes to float tolerance from the
-same state and seed (``tests/test_compiled_loss.py``).
+same state and seed, and draws exactly as many random numbers (the partitioner removes an unused
+draw from the backward, ``drop_unused_random_draws``), so that the replay buffer's samples that
+follow are the eager run's too (``tests/test_compiled_loss.py``).
 """
 from __future__ import annotations
 
@@ -69,10 +71,30 @@ class SaveForwardValues(CustomPartitionerFn):
         from functorch.compile import default_partition   # here: its import takes about 0.4 s
 
         kwargs.pop("compiler", None)   # default_partition takes no compiler argument
-        return default_partition(gm, joint_inputs, **kwargs)
+        forward, backward = default_partition(gm, joint_inputs, **kwargs)
+        drop_unused_random_draws(backward)
+        return forward, backward
 
     def uuid(self):
-        return "whipple_rl.SaveForwardValues.1"
+        return "whipple_rl.SaveForwardValues.2"
+
+
+def drop_unused_random_draws(graph_module) -> None:
+    """Remove the random draws whose result nothing reads from an FX graph module (in place).
+
+    ``default_partition`` leaves a copy of the forward's first noise draw in the backward graph,
+    unused; dead-code elimination keeps it because a random op has a side effect (it advances the
+    generator). Run, it made each compiled update draw 256 normal numbers more than the eager one, so
+    the global generator, and with it the replay buffer's next sample, drifted away from an eager run
+    of the same seed. Ops tagged ``torch.Tag.nondeterministic_seeded`` with no users go, then the
+    pure nodes that only fed them."""
+    graph = graph_module.graph
+    for node in reversed(list(graph.nodes)):
+        if (node.op == "call_function" and not node.users
+                and torch.Tag.nondeterministic_seeded in getattr(node.target, "tags", ())):
+            graph.erase_node(node)
+    graph.eliminate_dead_code()
+    graph_module.recompile()
 
 
 def keep_parameter_shape_guards(guard_entries) -> list[bool]:
