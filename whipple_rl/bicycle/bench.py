@@ -17,7 +17,9 @@ import time
 import numpy as np
 
 
-def _episode_states(speed: float = 5.0) -> np.ndarray:
+def episode_state(speed: float = 5.0) -> np.ndarray:
+    """The minimal state the ``control_steps_per_s`` episodes start from: upright but for a small
+    roll (0.002 rad) and roll rate (0.01 rad/s), at ``speed`` (m/s)."""
     from .kinematics import minimal_state
 
     return minimal_state(speed=speed, roll=0.002, roll_rate=0.01)
@@ -33,7 +35,7 @@ def run(quick: bool = False, context: dict | None = None) -> dict:
     sim = BicycleSimulation()
     n_ctrl = 40                      # control steps per episode (2 s): stays near upright
     reps = 3 if quick else 9
-    q0 = _episode_states()
+    q0 = episode_state()
     settings = exu.SimulationSettings()
     settings.SetDictionary(sim.simulation_settings.GetDictionary())
     settings.timeIntegration.numberOfSteps = n_ctrl * sim.config.steps_per_control

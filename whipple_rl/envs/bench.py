@@ -3,13 +3,16 @@
 ``env_steps_per_s``: ``make_env("prop")`` (every key) stepped with ``step_and_maybe_reset`` (what a
 collector does), speed 5 m/s, random paths of curriculum part 1, steered by a simple lean controller
 that follows them (so rides are long, as with a trained agent; the policy's time is not counted,
-resets are). ``env_sim_share``: the part of that time spent in ``BicycleSimulation.step``.
-``env_sim_steps_per_s``: the bare simulation, balanced by the same controller, measured in chunks
-alternating with the env's; ``env_vs_sim_ratio`` = env / bare simulation of the same run.
-``env_overhead_ratio`` = env_steps_per_s / ``control_steps_per_s`` of the bicycle section (when that
-section ran before this one; target >= 0.7). ``env_training_keys_steps_per_s``: the same with
-``keys=TRAINING_KEYS``, the env the trainer's workers and validation step. Every rate is its fastest chunk's (the machine may be
-shared; the bicycle section does the same).
+resets are). ``env_model_steps_per_s``: the model's speed on those same steps, i.e. the
+``BicycleSimulation.step`` calls inside them per second of their own time; ``env_overhead_ratio`` =
+env_steps_per_s / env_model_steps_per_s (target >= 0.7), the share of the model's speed that the env
+keeps (1: no overhead). ``env_control_steps_per_s``: the bicycle section's ``control_steps_per_s``
+loop (steer 0 from a near-upright state at 5 m/s, 2 s episodes), run in chunks alternating with the
+env's: the cheapest steps the model takes (a ride that steers needs more Newton iterations per
+step), and a rate measured at the same moments as the env's (a shared VM's speed changes by up to
+half within minutes, so the bicycle section's own figure, minutes earlier, is not comparable).
+``env_training_keys_steps_per_s``: the same env with ``keys=TRAINING_KEYS``, the env the trainer's
+workers and validation step. Every rate is its fastest chunk's (the bicycle section does the same).
 """
 from __future__ import annotations
 
@@ -55,38 +58,43 @@ class _Stepper:
         return total
 
 
-class _SimStepper:
-    """The bare simulation at the bench speed, balanced by lean_steer (reset when it fails)."""
+class _ControlStepper:
+    """The bicycle section's ``control_steps_per_s`` loop: ``BicycleSimulation.step(0.0)`` in
+    episodes of 40 control steps from ``bicycle.bench.episode_state()`` (5 m/s, near upright)."""
+
+    EPISODE = 40
 
     def __init__(self):
-        from ..bicycle import BicycleSimulation, minimal_state
+        from ..bicycle import BicycleSimulation
+        from ..bicycle.bench import episode_state
 
         self.sim = BicycleSimulation()
-        self.q0 = minimal_state(speed=BENCH_SPEED, roll=0.01, roll_rate=0.05)
+        self.q0 = episode_state()
         self.sim.reset(self.q0)
+        self.left = self.EPISODE
 
     def run(self, n: int) -> float:
         sim = self.sim
         total = 0.0
-        q = sim.q
         for _ in range(n):
-            a = lean_steer(float(q[3]), float(q[7]), 0.0)
-            t0 = time.perf_counter()
-            res = sim.step(a)
-            total += time.perf_counter() - t0
-            q = res.q
-            if not res.ok or abs(q[3]) > 0.7:
+            if self.left == 0:
                 sim.reset(self.q0)
-                q = sim.q
+                self.left = self.EPISODE
+            t0 = time.perf_counter()
+            sim.step(0.0)
+            total += time.perf_counter() - t0
+            self.left -= 1
         return total
 
 
 def measure_env_and_sim(n_steps: int = 1000, chunks: int = 10, settings: str = "prop", seed: int = 0,
-                        keys=None) -> tuple[float, float, float]:
-    """(env steps/s, share of the env's time spent in the simulation, bare simulation steps/s).
+                        keys=None, control: bool = True) -> tuple[float, float, "float | None"]:
+    """(env steps/s, the model's steps/s on those steps, the bicycle section's control steps/s or
+    None when ``control`` is False).
 
-    Env and bare simulation run in alternating chunks of n_steps / chunks steps; each rate is taken
-    from its fastest chunk (as the bicycle section does: the machine may be shared)."""
+    Env and control loop run in alternating chunks of n_steps / chunks steps; the env's two rates
+    come from its fastest chunk, the control rate from its own fastest chunk (the machine may be
+    shared)."""
     from .factory import make_env
 
     env = make_env(settings, seed=seed, speed=BENCH_SPEED, keys=keys)
@@ -103,33 +111,31 @@ def measure_env_and_sim(n_steps: int = 1000, chunks: int = 10, settings: str = "
 
     sim.step = timed_step
     try:
-        e, s = _Stepper(env), _SimStepper()
+        e, c = _Stepper(env), (_ControlStepper() if control else None)
         per = max(1, n_steps // chunks)
-        best_env = best_sim = float("inf")
-        share = 0.0
+        best_env = best_control = float("inf")
+        model = 0.0
         for _ in range(chunks):
-            best_sim = min(best_sim, s.run(per))
+            if c is not None:
+                best_control = min(best_control, c.run(per))
             spent[0] = 0.0
             t_env = e.run(per)
             if t_env < best_env:
-                best_env, share = t_env, spent[0] / t_env
+                best_env, model = t_env, spent[0]
     finally:
         del sim.step
         env.close()
-    return per / best_env, share, per / best_sim
+    return per / best_env, per / model, (per / best_control if c is not None else None)
 
 
 def run(quick: bool = False, context: Optional[dict] = None) -> dict:
-    """The envs section: env_steps_per_s, the simulation's share and the ratios to the simulation."""
+    """The envs section (keys in the module docstring; ``context`` is not read: every rate here is
+    measured in this section)."""
     torch.set_num_threads(1)
     n = 150 if quick else 1500
-    single, share, sim = measure_env_and_sim(n, chunks=3 if quick else 15)
+    single, model, control = measure_env_and_sim(n, chunks=3 if quick else 15)
     from .factory import TRAINING_KEYS
 
-    training, _, _ = measure_env_and_sim(n, chunks=3 if quick else 15, keys=TRAINING_KEYS)
-    out = {"env_steps_per_s": single, "env_sim_share": share, "env_sim_steps_per_s": sim,
-           "env_vs_sim_ratio": single / sim, "env_training_keys_steps_per_s": training}
-    control = (context or {}).get("control_steps_per_s")
-    if control:
-        out["env_overhead_ratio"] = single / float(control)
-    return out
+    training, _, _ = measure_env_and_sim(n, chunks=3 if quick else 15, keys=TRAINING_KEYS, control=False)
+    return {"env_steps_per_s": single, "env_model_steps_per_s": model, "env_overhead_ratio": single / model,
+            "env_control_steps_per_s": control, "env_training_keys_steps_per_s": training}
