@@ -253,7 +253,7 @@ def test_random_path_grows_during_the_ride():
     env.reset()
     base = env.base_env
     path = base.path
-    base._s = path.length - 5.0
+    base.ride.s = path.length - 5.0
     base._maybe_extend_path(5.0)
     new = base.path
     assert new.length > path.length + 50.0

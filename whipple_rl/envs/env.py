@@ -11,6 +11,7 @@ live in the base env, because they decide when the env resets.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
 import numpy as np
@@ -38,6 +39,24 @@ BOOL_KEYS = ("window_end", "window_full", "solver_failed", "action_clipped")
 _UNSET = object()
 _FLOAT_KEYS = tuple(k for k, _ in FLOAT_KEYS)
 _FLOAT_SIZES = tuple(n for _, n in FLOAT_KEYS)
+
+
+@dataclass
+class RideState:
+    """What the env tracks along one ride (plain data, so that a step's updates are plain attribute
+    writes and not ``nn.Module.__setattr__`` calls on the env, about 4 us each).
+
+    s, s_front: arc length (m) of the path point nearest to the rear (P) and front (Q) contact;
+    ride_step: control steps since the reset; window_step: steps in the current episode window;
+    full_windows: windows of this ride that ran their full n_max steps; last_float: the float
+    entries of the last output (kept for a solver failure)."""
+
+    s: float = 0.0
+    s_front: float = 0.0
+    ride_step: int = 0
+    window_step: int = 0
+    full_windows: int = 0
+    last_float: np.ndarray = field(default_factory=lambda: np.zeros(sum(_FLOAT_SIZES), dtype=np.float32))
 _DONE_KEYS = ("terminated", "truncated", "done")
 #: every observation key the base env can emit
 BASE_KEYS = _FLOAT_KEYS + INT_KEYS + BOOL_KEYS
@@ -118,7 +137,8 @@ class WhippleBicycleEnv(EnvBase):
     ride_step, window_step, full_windows, clip_count; bool (1,): window_end, window_full,
     solver_failed, action_clipped. Action: "action" (1,) steering set angle in rad, [-70, 70] deg.
     The base reward is the linear path reward of the rear contact point (the ``prop`` reward);
-    ``PathFollowingReward`` replaces it per settings.
+    ``PathFollowingReward`` replaces it per settings. ``env.ride`` (a ``RideState``) holds the current
+    ride's arc lengths and counters, ``env.counters`` a copy of the counters.
     """
 
     batch_locked = True
@@ -161,13 +181,7 @@ class WhippleBicycleEnv(EnvBase):
         self._random_path = path is None
         self._path_ranges = self.ranges.path
         self._make_specs()
-        # ride state
-        self._s = 0.0
-        self._s_front = 0.0
-        self._ride_step = 0
-        self._window_step = 0
-        self._full_windows = 0
-        self._last_float = np.zeros(sum(_FLOAT_SIZES), dtype=np.float32)
+        self.ride = RideState()
         self._reset_count = 0
         self._clip_offset = 0
         self._nominal = (self.params, self.config.drive)
@@ -255,14 +269,14 @@ class WhippleBicycleEnv(EnvBase):
 
     def reset_windows(self) -> None:
         """Restart the paper's episode-window clock (window_step = 0) at the next step."""
-        self._window_step = 0
-        self._full_windows = 0
+        self.ride.window_step = 0
+        self.ride.full_windows = 0
 
     @property
     def counters(self) -> dict:
         """Current ride and window counters (python ints)."""
-        return dict(ride_step=self._ride_step, window_step=self._window_step,
-                    full_windows=self._full_windows, clip_count=int(self.sim.clip_count) - self._clip_offset,
+        return dict(ride_step=self.ride.ride_step, window_step=self.ride.window_step,
+                    full_windows=self.ride.full_windows, clip_count=int(self.sim.clip_count) - self._clip_offset,
                     resets=self._reset_count)
 
     # ------------------------------------------------------------------ EnvBase API
@@ -323,7 +337,7 @@ class WhippleBicycleEnv(EnvBase):
         appended elements follow the paper's 40/40/20 mix exactly.
         """
         path = self.path
-        if path.length - self._s > PATH_EXTEND_MARGIN + 4.0 * abs(speed) * 0.4:
+        if path.length - self.ride.s > PATH_EXTEND_MARGIN + 4.0 * abs(speed) * 0.4:
             return
         from ..paths import Path, random_path
 
@@ -341,12 +355,12 @@ class WhippleBicycleEnv(EnvBase):
         self._random_path = self._path_option is None
         self._path_ranges = self.ranges.path
         self._reset_count += 1
-        self._ride_step = 0
-        self._full_windows = 0
+        self.ride.ride_step = 0
+        self.ride.full_windows = 0
         P = np.asarray(self.sim.rear_contact, dtype=float)
         Q = np.asarray(self.sim.front_contact, dtype=float)
-        self._s = float(path.project(P))
-        self._s_front = float(path.project(Q)) if self._front else 0.0
+        self.ride.s = float(path.project(P))
+        self.ride.s_front = float(path.project(Q)) if self._front else 0.0
         return self._output(np.asarray(self.sim.q, dtype=float), P, Q, float(self.sim.speed),
                             float(self.sim.time), *self._distances(P, Q), reward=None, terminated=False, truncated=False,
                             window_end=False, window_full=False, solver_failed=False, clipped=False)
@@ -369,23 +383,24 @@ class WhippleBicycleEnv(EnvBase):
         """d(P, P_P0) and d(Q, P_Q0) in m for the current arc lengths (the second is 0 when the front
         projection is not computed)."""
         path = self.path
-        x, y = path.position(self._s)
+        x, y = path.position(self.ride.s)
         t0_rear = math.hypot(P[0] - x, P[1] - y)
         if not self._front:
             return t0_rear, 0.0
-        x, y = path.position(self._s_front)
+        x, y = path.position(self.ride.s_front)
         return t0_rear, math.hypot(Q[0] - x, Q[1] - y)
 
     def _output(self, q, P, Q, speed, time, t0_rear, t0_front, reward, terminated, truncated, window_end,
                 window_full, solver_failed, clipped) -> TensorDictBase:
         """The step (or reset) output: a TensorDict of the emitted keys, the done keys and the reward
         (None on reset). The float entries are views of one float32 array (kept for a solver failure)."""
-        scalars = [speed, self._s, self._s_front, t0_rear, t0_front, time]
+        ride = self.ride
+        scalars = [speed, ride.s, ride.s_front, t0_rear, t0_front, time]
         floats = np.concatenate([q, P, Q, scalars]).astype(np.float32)
         if self.wrap_wheel_angles:  # theta_R, theta_F in [-pi, pi)
             floats[5:7] = (q[5:7] + math.pi) % (2.0 * math.pi) - math.pi
-        self._last_float = floats
-        ints = [self._ride_step, self._window_step, self._full_windows, int(self.sim.clip_count) - self._clip_offset]
+        ride.last_float = floats
+        ints = [ride.ride_step, ride.window_step, ride.full_windows, int(self.sim.clip_count) - self._clip_offset]
         bools = [window_end, window_full, solver_failed, clipped, terminated, truncated, terminated or truncated]
         # torch.from_numpy(np.array(...)) costs a third of torch.tensor(...) for these short lists
         entries = dict(zip(_FLOAT_KEYS, torch.from_numpy(floats).split(_FLOAT_SIZES)))
@@ -416,11 +431,12 @@ class WhippleBicycleEnv(EnvBase):
         Q = np.asarray(res.front_contact, dtype=float)
         # BicycleSimulation.step reports ok only for a finite state (q, P = q[:2], Q)
         solver_failed = not res.ok
-        self._ride_step = ride_step = self._ride_step + 1
-        self._window_step = window_step = self._window_step + 1
+        ride = self.ride
+        ride.ride_step = ride_step = ride.ride_step + 1
+        ride.window_step = window_step = ride.window_step + 1
         if solver_failed:
             # keep the last valid state in the output so no NaN reaches a replay buffer
-            f = self._last_float
+            f = ride.last_float
             q, P, Q = f[0:10].astype(float), f[10:12].astype(float), f[12:14].astype(float)
             speed, time = float(f[14]), float(res.time) if math.isfinite(res.time) else float(f[19])
             t0_rear, t0_front = self._distances(P, Q)
@@ -429,24 +445,24 @@ class WhippleBicycleEnv(EnvBase):
             if self._random_path:
                 self._maybe_extend_path(speed)
             path = self.path
-            self._s, t0_rear = path.nearest(P, s_hint=self._s)
+            ride.s, t0_rear = path.nearest(P, s_hint=ride.s)
             t0_front = 0.0
             if self._front:
-                self._s_front, t0_front = path.nearest(Q, s_hint=self._s_front)
+                ride.s_front, t0_front = path.nearest(Q, s_hint=ride.s_front)
             time = float(res.time)
         # failure thresholds (paper section 4.1): |roll| > eta_roll or d(P, P_P0) > eta_y
         failed = solver_failed or abs(q[3]) > self.eta_roll or t0_rear > self.eta_y
         window_full = window_step >= self.n_max
         window_end = window_full or (failed and window_step >= self.n_min)
         if window_full and not failed and ride_step >= window_step:
-            self._full_windows += 1  # this ride covered the whole window
+            ride.full_windows += 1  # this ride covered the whole window
         if self._max_episode_steps is None:
-            truncated = (not failed) and self._full_windows >= 2
+            truncated = (not failed) and ride.full_windows >= 2
         else:
             truncated = (not failed) and ride_step >= self._max_episode_steps
         out = self._output(q, P, Q, speed, time, t0_rear, t0_front, reward=math.nan,
                            terminated=failed, truncated=truncated, window_end=window_end,
                            window_full=window_full, solver_failed=solver_failed, clipped=bool(res.clipped))
         if window_end:
-            self._window_step = 0
+            ride.window_step = 0
         return out
