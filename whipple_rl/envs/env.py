@@ -39,17 +39,18 @@ BOOL_KEYS = ("window_end", "window_full", "solver_failed", "action_clipped")
 _UNSET = object()
 _FLOAT_KEYS = tuple(k for k, _ in FLOAT_KEYS)
 _FLOAT_SIZES = tuple(n for _, n in FLOAT_KEYS)
+_DONE_KEYS = ("terminated", "truncated", "done")
+#: every observation key the base env can emit
+BASE_KEYS = _FLOAT_KEYS + INT_KEYS + BOOL_KEYS
 
 
 @dataclass
 class RideState:
-    """What the env tracks along one ride (plain data, so that a step's updates are plain attribute
-    writes and not ``nn.Module.__setattr__`` calls on the env, about 4 us each).
-
-    s, s_front: arc length (m) of the path point nearest to the rear (P) and front (Q) contact;
-    ride_step: control steps since the reset; window_step: steps in the current episode window;
-    full_windows: windows of this ride that ran their full n_max steps; last_float: the float
-    entries of the last output (kept for a solver failure)."""
+    """What the env tracks along one ride, as plain data (a step's updates are plain attribute writes,
+    not ``nn.Module.__setattr__`` calls on the env, about 4 us each). s, s_front: arc length (m) of
+    the path point nearest to the rear (P) and front (Q) contact; ride_step: control steps since the
+    reset; window_step: steps in the current episode window; full_windows: windows of this ride that
+    ran their full n_max steps; last_float: the last output's float entries (for a solver failure)."""
 
     s: float = 0.0
     s_front: float = 0.0
@@ -57,9 +58,6 @@ class RideState:
     window_step: int = 0
     full_windows: int = 0
     last_float: np.ndarray = field(default_factory=lambda: np.zeros(sum(_FLOAT_SIZES), dtype=np.float32))
-_DONE_KEYS = ("terminated", "truncated", "done")
-#: every observation key the base env can emit
-BASE_KEYS = _FLOAT_KEYS + INT_KEYS + BOOL_KEYS
 
 
 def _check_initial_state(initial_state):
