@@ -73,7 +73,6 @@ def test_fast_update_makes_the_eager_parameter_updates(runs):
     assert any(not torch.allclose(fresh[k], pe[k]) for k in pe)
 
 
-
 @pytest.mark.parametrize("layer_norm", [False, True])
 def test_fast_updates_draw_the_eager_random_numbers(layer_norm):
     """Updates one after the other from one seed, with no reseeding between them (as in training,
@@ -94,6 +93,7 @@ def test_fast_updates_draw_the_eager_random_numbers(layer_norm):
         states[name] = torch.get_rng_state()
     assert torch.equal(states["fast"], states["eager"])
     torch.testing.assert_close(losses["fast"], losses["eager"], rtol=1e-4, atol=1e-5)
+
 
 @pytest.mark.parametrize("layer_norm", [False, True])
 def test_fast_backward_gives_every_eager_gradient(layer_norm):

@@ -16,6 +16,8 @@ import time
 
 import numpy as np
 
+EPISODE_STEPS = 40   #: control steps per ``control_steps_per_s`` episode (2 s): stays near upright
+
 
 def episode_state(speed: float = 5.0) -> np.ndarray:
     """The minimal state the ``control_steps_per_s`` episodes start from: upright but for a small
@@ -33,7 +35,7 @@ def run(quick: bool = False, context: dict | None = None) -> dict:
     from .simulation import BicycleSimulation
 
     sim = BicycleSimulation()
-    n_ctrl = 40                      # control steps per episode (2 s): stays near upright
+    n_ctrl = EPISODE_STEPS
     reps = 3 if quick else 9
     q0 = episode_state()
     settings = exu.SimulationSettings()

@@ -17,6 +17,8 @@ from typing import Optional
 
 import torch
 
+from ..bicycle.bench import EPISODE_STEPS, episode_state
+
 BENCH_SPEED = 5.0  # m/s, self-stable: the uncontrolled bicycle stays up, so rides are long
 
 
@@ -49,19 +51,18 @@ class _Stepper:
 
 
 class _ControlStepper:
-    """The bicycle section's ``control_steps_per_s`` loop: ``BicycleSimulation.step(0.0)`` in
-    episodes of 40 control steps from ``bicycle.bench.episode_state()`` (5 m/s, near upright)."""
+    """The bicycle section's ``control_steps_per_s`` loop: ``BicycleSimulation.step(0.0)`` in episodes
+    of ``EPISODE_STEPS`` control steps from ``bicycle.bench.episode_state()`` (5 m/s, near upright)."""
 
     def __init__(self):
         from ..bicycle import BicycleSimulation
-        from ..bicycle.bench import episode_state
 
         self.sim, self.q0, self.steps = BicycleSimulation(), episode_state(), 0
 
     def run(self, n: int) -> float:
         total = 0.0
         for _ in range(n):
-            if self.steps % 40 == 0:
+            if self.steps % EPISODE_STEPS == 0:
                 self.sim.reset(self.q0)
             t0 = time.perf_counter()
             self.sim.step(0.0)
