@@ -174,6 +174,8 @@ def plain_train_args(train_args: dict) -> dict:
 
 def train_seed(args, seed: int, preset, train_args: dict, budget: dict, run_dir: Path) -> str:
     """Train (or resume) one seed to its budget; returns the run's state afterwards ("finished")."""
+    import torch
+
     from whipple_rl.trainers.trainer import TrainConfig, train
 
     state = run_state(run_dir, budget)
@@ -196,6 +198,10 @@ def train_seed(args, seed: int, preset, train_args: dict, budget: dict, run_dir:
     callbacks = [stop_after(60.0 * float(budget["minutes"]))] if "minutes" in budget else []
     what = f"{budget['steps']:,} steps" if "steps" in budget else f"{budget['minutes']:g} minutes"
     say(f"seed {seed}: {'resuming' if state == 'resume' else 'training'} to {what} -> {run_dir}")
+    if cfg.compile_update:
+        # the seeds train in this one process, and PyTorch keeps at most 8 compiled graphs of the
+        # loss per process: without this, a ninth seed would update eagerly (slower, and timed so)
+        torch.compiler.reset()
     result = train(cfg, callbacks)
     s = result.summary
     if result.status == "nan_loss":

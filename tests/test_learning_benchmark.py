@@ -198,6 +198,30 @@ def test_finished_seeds_are_skipped_and_an_unfinished_one_resumes(tmp_path, monk
         cli.train_seed(_Args(), 2, PRESETS["fast"], {"min_gap": 2000}, {"steps": 20_000}, tmp_path / "fresh")
 
 
+def test_each_compiled_seed_starts_with_an_empty_compile_cache(tmp_path, monkeypatch):
+    """Seeds train in one process and PyTorch compiles at most 8 graphs of the loss per process, so
+    each seed that compiles its update clears the earlier seeds' graphs first (a ninth seed would
+    otherwise update eagerly); a seed that does not compile leaves the cache alone."""
+    import torch
+
+    from whipple_rl.trainers import trainer as trainer_module
+    from whipple_rl.trainers.presets import PRESETS
+
+    events = []
+    monkeypatch.setattr(torch.compiler, "reset", lambda: events.append("reset"))
+
+    def fake_train(cfg, callbacks=None):
+        events.append(f"train {cfg.seed}")
+        return trainer_module.TrainResult("done", 0, _fake_run(Path(cfg.out_dir), steps=cfg.total_steps))
+
+    monkeypatch.setattr(trainer_module, "train", fake_train)
+    for seed in (0, 1):
+        cli.train_seed(_Args(), seed, PRESETS["fast"], {"compile_update": True}, {"steps": 20_000},
+                       tmp_path / f"c{seed}")
+    cli.train_seed(_Args(), 2, PRESETS["fast"], {}, {"steps": 20_000}, tmp_path / "eager")
+    assert events == ["reset", "train 0", "reset", "train 1", "train 2"]
+
+
 def test_a_run_stopped_before_its_budget_stops_the_benchmark(tmp_path, monkeypatch):
     from whipple_rl.trainers import trainer as trainer_module
     from whipple_rl.trainers.presets import PRESETS
