@@ -121,3 +121,38 @@ def test_critic_layer_norm_normalises_the_critics_hidden_layers_only():
     d = PRESETS["fast"].to_dict()
     del d["critic_layer_norm"]  # a run saved before the field existed
     assert Preset.from_dict(d).critic_layer_norm is False
+
+
+def test_crossq_has_batch_renormalised_critics_and_no_target_critics():
+    """Preset.crossq: TorchRL's CrossQLoss, BatchRenorm1d on the critics' input and hidden layers (the
+    actor is unchanged), no target updater, Adam beta1 0.5; an update moves the critics and their
+    running statistics; refused with LayerNorm critics and with the compiled update."""
+    from torchrl.modules import BatchRenorm1d
+    from torchrl.objectives import CrossQLoss
+
+    from whipple_rl.trainers.bench import random_batches
+    from whipple_rl.trainers.presets import Preset
+
+    torch.manual_seed(0)
+    sac = build_sac(16, PRESETS["fast"].with_(hidden=(32, 24), crossq=True), obs_scale=[1.0] * 16)
+    assert isinstance(sac.loss, CrossQLoss) and sac.target_updater is None
+    renorms = [m for m in sac.loss.qvalue_network.modules() if isinstance(m, BatchRenorm1d)]
+    assert [m.num_features for m in renorms] == [17, 32, 24]
+    assert not any(isinstance(m, BatchRenorm1d) for m in sac.actor_net.modules())
+    assert all(g["betas"] == (0.5, 0.999) for o in (sac.optim_actor, sac.optim_critic, sac.optim_alpha)
+               for g in o.param_groups)
+    before = sac.loss.state_dict()
+    before = {k: v.clone() for k, v in before.items()}
+    sac_update(sac, random_batches(1, 64, n_obs=16)[0])
+    after = sac.loss.state_dict()
+    for name in ("mlp.1.0.weight", "mlp.0.running_mean", "mlp.1.1.running_var"):
+        key = f"qvalue_network_params.module.{name}"
+        assert not torch.equal(before[key], after[key]), key
+    assert after["qvalue_network_params.module.mlp.0.num_batches_tracked"].tolist() == [1, 1]
+    with pytest.raises(ValueError, match="choose one"):
+        PRESETS["fast"].with_(crossq=True, critic_layer_norm=True)
+    with pytest.raises(ValueError, match="CrossQ runs eagerly"):
+        build_sac(16, PRESETS["fast"].with_(crossq=True), fast=True)
+    d = PRESETS["fast"].to_dict()
+    del d["crossq"]  # a run saved before the field existed
+    assert Preset.from_dict(d).crossq is False

@@ -323,6 +323,35 @@ def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path):
     assert all(torch.isfinite(v).all() for v in ck["loss"].values() if v.is_floating_point())
 
 
+def test_cli_crossq_replaces_the_recipes_layer_norm_and_a_crossq_run_resumes(tmp_path, monkeypatch):
+    """--crossq: the preset's crossq on and, under the residual recipe, its LayerNorm off (an explicit
+    --critic-layer-norm with it is refused); the command line holds it; a stand-in CrossQ run
+    checkpoints the critics' running statistics and resumes from them."""
+    import argparse
+
+    from whipple_rl.trainers.cli import add_arguments, config_from_args
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    cfg = config_from_args(parser.parse_args(["--total-steps", "10", "--out", "x", "--crossq"]))
+    assert cfg.preset.crossq and not cfg.preset.critic_layer_norm and "--crossq" in cfg.command
+    assert not config_from_args(parser.parse_args(["--total-steps", "10", "--out", "x"])).preset.crossq
+    with pytest.raises(ValueError, match="choose one"):
+        config_from_args(parser.parse_args(["--total-steps", "10", "--out", "x", "--crossq", "--critic-layer-norm"]))
+    from whipple_rl.trainers.standin import standin_config
+    from whipple_rl.trainers.trainer import train
+
+    out = tmp_path / "cq"
+    preset = standin_config(out).preset.with_(crossq=True)
+    assert train(standin_config(out, total_steps=600, preset=preset)).status == "done"
+    stats = load_checkpoint(out)["loss"]
+    tracked = {k: int(v[0]) for k, v in stats.items() if k.endswith("num_batches_tracked")}
+    assert len(tracked) == 3 and min(tracked.values()) > 0   # input and two hidden layers, updated
+    assert train(standin_config(out, total_steps=1000, preset=preset, resume=True)).status == "done"
+    resumed = load_checkpoint(out)["loss"]
+    assert all(int(resumed[k][0]) > n for k, n in tracked.items())
+
+
 def test_cli_train_and_resume(tmp_path, capsys):
     from whipple_rl.cli import main
 

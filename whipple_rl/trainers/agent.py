@@ -1,5 +1,6 @@
 """SAC networks with TorchRL parts: TanhNormal actor, twin Q critics (SACLoss makes the targets and
-tunes the entropy coefficient), and the deterministic actor used for validation and deployment."""
+tunes the entropy coefficient; CrossQLoss, with ``Preset.crossq``, does without targets), and the
+deterministic actor used for validation and deployment."""
 from __future__ import annotations
 
 import math
@@ -9,8 +10,8 @@ import torch
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
 from torchrl.data import Bounded
-from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
-from torchrl.objectives import SACLoss, SoftUpdate
+from torchrl.modules import MLP, BatchRenorm1d, ProbabilisticActor, TanhNormal, ValueOperator
+from torchrl.objectives import CrossQLoss, SACLoss, SoftUpdate
 
 from ..settings import curvature_names
 from .presets import Preset
@@ -19,10 +20,26 @@ from .presets import Preset
 STEER_LIMIT = math.radians(70.0)
 
 
-def _mlp(n_in: int, n_out: int, hidden: tuple[int, ...], layer_norm: bool = False) -> MLP:
-    """ReLU MLP; with ``layer_norm`` each hidden layer is Linear -> LayerNorm -> ReLU."""
-    norm = dict(norm_class=nn.LayerNorm, norm_kwargs=[{"normalized_shape": int(h)} for h in hidden]) if layer_norm else {}
-    return MLP(in_features=n_in, out_features=n_out, num_cells=list(hidden), activation_class=nn.ReLU, **norm)
+#: updates during which the CrossQ critics' batch renormalisation acts as plain batch normalisation
+#: (``BatchRenorm1d``'s warm-up; 5000 updates are 20 000 steps at the ``fast`` preset's utd of 0.25)
+CROSSQ_WARMUP_UPDATES = 5000
+
+
+def _mlp(n_in: int, n_out: int, hidden: tuple[int, ...], layer_norm: bool = False,
+         batch_renorm: bool = False) -> nn.Module:
+    """ReLU MLP; with ``layer_norm`` each hidden layer is Linear -> LayerNorm -> ReLU; with
+    ``batch_renorm`` (CrossQ's critics) Linear -> BatchRenorm1d -> ReLU, and a BatchRenorm1d of the
+    input first."""
+    norm = {}
+    if layer_norm:
+        norm = dict(norm_class=nn.LayerNorm, norm_kwargs=[{"normalized_shape": int(h)} for h in hidden])
+    elif batch_renorm:
+        norm = dict(norm_class=BatchRenorm1d,
+                    norm_kwargs=[{"num_features": int(h), "warmup_steps": CROSSQ_WARMUP_UPDATES} for h in hidden])
+    mlp = MLP(in_features=n_in, out_features=n_out, num_cells=list(hidden), activation_class=nn.ReLU, **norm)
+    if batch_renorm:
+        return nn.Sequential(BatchRenorm1d(n_in, warmup_steps=CROSSQ_WARMUP_UPDATES), mlp)
+    return mlp
 
 
 #: fixed input divisors per observation feature (all others 1): positions in units of 100 m, angles
@@ -68,10 +85,11 @@ def _actor_net(n_obs: int, hidden: tuple[int, ...], obs_scale=None) -> nn.Module
 class ScaledQ(nn.Module):
     """Q(obs, action) = mlp([obs * scale, action])."""
 
-    def __init__(self, n_obs: int, hidden: tuple[int, ...], obs_scale, layer_norm: bool = False) -> None:
+    def __init__(self, n_obs: int, hidden: tuple[int, ...], obs_scale, layer_norm: bool = False,
+                 batch_renorm: bool = False) -> None:
         super().__init__()
         self.scale = ObservationScale(obs_scale)
-        self.mlp = _mlp(n_obs + 1, 1, hidden, layer_norm)
+        self.mlp = _mlp(n_obs + 1, 1, hidden, layer_norm, batch_renorm)
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         return self.mlp(torch.cat([self.scale(obs), action], dim=-1))
@@ -105,11 +123,11 @@ class PolyakUpdate(SoftUpdate):
 @dataclass
 class SACParts:
     """The learner's parts: actor (stochastic, TorchRL), loss (incl. critics, targets, alpha),
-    target updater and the three optimisers."""
+    target updater (None for CrossQ, which has no target critics) and the three optimisers."""
 
     actor: ProbabilisticActor
-    loss: SACLoss
-    target_updater: SoftUpdate   # or its PolyakUpdate
+    loss: SACLoss   # or CrossQLoss
+    target_updater: SoftUpdate | None   # or its PolyakUpdate
     optim_actor: torch.optim.Optimizer
     optim_critic: torch.optim.Optimizer
     optim_alpha: torch.optim.Optimizer
@@ -136,22 +154,31 @@ def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=
     ``fast=True`` (the parts of the compiled update, ``trainers.compiled_loss``) makes the three Adam
     optimisers PyTorch's fused implementation (one kernel per step instead of a loop over the
     parameters) and the target update a ``PolyakUpdate`` instead of TorchRL's ``SoftUpdate``: the
-    same Adam and the same soft update to float tolerance."""
+    same Adam and the same soft update to float tolerance. ``preset.crossq``: TorchRL's ``CrossQLoss``
+    with batch-renormalised critics, no target updater, Adam beta1 = 0.5 (``Preset``)."""
+    if fast and preset.crossq:
+        raise ValueError("the compiled update (fast=True, --compile) runs SACLoss; CrossQ runs eagerly")
     actor, net = build_actor(n_obs, preset.hidden, limit, obs_scale)
-    norm = preset.critic_layer_norm
-    q_net = (_mlp(n_obs + 1, 1, preset.hidden, norm) if obs_scale is None
-             else ScaledQ(n_obs, preset.hidden, obs_scale, norm))
+    norm, renorm = preset.critic_layer_norm, preset.crossq
+    q_net = (_mlp(n_obs + 1, 1, preset.hidden, norm, renorm) if obs_scale is None
+             else ScaledQ(n_obs, preset.hidden, obs_scale, norm, renorm))
     qvalue = ValueOperator(q_net, in_keys=["observation", "action"], out_keys=["state_action_value"])
     with torch.no_grad():  # materialise lazy shapes
         td = torch.zeros(2, n_obs)
         net(td)
-    loss = SACLoss(actor, qvalue, num_qvalue_nets=2, loss_function="l2", alpha_init=preset.alpha_init,
-                   action_spec=actor.spec,
-                   target_entropy="auto" if preset.target_entropy is None else float(preset.target_entropy),
-                   delay_qvalue=True)
+    target_entropy = "auto" if preset.target_entropy is None else float(preset.target_entropy)
+    if preset.crossq:
+        loss = CrossQLoss(actor, qvalue, num_qvalue_nets=2, loss_function="l2", alpha_init=preset.alpha_init,
+                          action_spec=actor.spec, target_entropy=target_entropy)
+    else:
+        loss = SACLoss(actor, qvalue, num_qvalue_nets=2, loss_function="l2", alpha_init=preset.alpha_init,
+                       action_spec=actor.spec, target_entropy=target_entropy, delay_qvalue=True)
     loss.make_value_estimator(gamma=preset.gamma)
-    updater = PolyakUpdate(loss, tau=preset.tau) if fast else SoftUpdate(loss, tau=preset.tau)
+    updater = (None if preset.crossq else PolyakUpdate(loss, tau=preset.tau) if fast
+               else SoftUpdate(loss, tau=preset.tau))
     adam = {"lr": preset.lr, "fused": True} if fast else {"lr": preset.lr}
+    if preset.crossq:
+        adam["betas"] = (0.5, 0.999)
     optim_actor = torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), **adam)
     optim_critic = torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), **adam)
     optim_alpha = torch.optim.Adam([loss.log_alpha], **adam)
@@ -180,7 +207,8 @@ def sac_update(sac: SACParts, sample, on_nonfinite=None, update_actor: bool = Tr
     total.backward()
     for o in optims:
         o.step()
-    sac.target_updater.step()
+    if sac.target_updater is not None:
+        sac.target_updater.step()
     return out
 
 

@@ -66,6 +66,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--critic-layer-norm", nargs="?", const="on", choices=("on", "off"), default=None,
                         help="on (or the bare flag): LayerNorm after each hidden layer of the two Q networks; "
                              "off: plain ReLU layers; default: the recipe's (residual: on; paper: the preset's)")
+    parser.add_argument("--crossq", action="store_true",
+                        help="CrossQ instead of SAC's target critics: TorchRL's CrossQLoss, batch-renormalised "
+                             "critics (in place of the recipe's LayerNorm), Adam beta1 0.5 (Preset.crossq)")
     parser.add_argument("--compile", action="store_true",
                         help="run the SAC loss under torch.compile with fused Adam: the same updates, "
                              "about 2.5 times faster once compiled (the first update compiles: tens of seconds on 2 cores)")
@@ -135,7 +138,8 @@ def resolve_recipe(args: argparse.Namespace) -> None:
     args.export_symmetrize = "on" if fields["export_symmetrize"] else "off"
     args.export_speed_power = fields["export_speed_power"]
     if args.critic_layer_norm is None and recipe.critic_layer_norm is not None:
-        args.critic_layer_norm = "on" if recipe.critic_layer_norm else "off"
+        # CrossQ's batch renormalisation takes the place of the recipe's LayerNorm
+        args.critic_layer_norm = "on" if recipe.critic_layer_norm and not args.crossq else "off"
 
 
 def config_from_args(args: argparse.Namespace):
@@ -156,6 +160,8 @@ def config_from_args(args: argparse.Namespace):
     changes = {k: v for k, v in overrides if v is not None}
     if args.critic_layer_norm is not None:
         changes["critic_layer_norm"] = args.critic_layer_norm == "on"
+    if args.crossq:
+        changes["crossq"] = True
     if changes:
         preset = preset.with_(**changes)  # ValueError for values <= 0
     if args.critic_warmup < 0:
@@ -221,6 +227,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts += ["--n-step", str(args.n_step)]
     if args.critic_layer_norm is not None:
         parts += ["--critic-layer-norm", args.critic_layer_norm]
+    if args.crossq:
+        parts.append("--crossq")
     if args.compile:
         parts.append("--compile")
     if args.validation_gap_after_curriculum is not None:

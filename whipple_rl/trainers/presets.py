@@ -48,6 +48,11 @@ class Preset:
         Linear -> ReLU (as in DroQ and CrossQ-style critics); the actor is unchanged. False: the paper's.
     n_step: transitions span up to this many control steps (``trainers.nstep``): the critics' target is
         the discounted reward of n steps plus gamma^n times the value n steps on; 1 is SAC's (the paper's).
+    crossq: CrossQ (Bhatt et al., ICLR 2024) instead of SAC's target networks: TorchRL's ``CrossQLoss``
+        (no target critics: the current and the next (observation, action) pass the critics as one
+        batch), critics with batch renormalisation (``agent.CROSSQ_WARMUP_UPDATES``), Adam with
+        beta1 = 0.5; the actor, the entropy tuning, the widths and the learning rate stay. Not with
+        ``critic_layer_norm`` (one normalisation of the critics) nor with ``--compile``.
     """
 
     name: str
@@ -68,6 +73,7 @@ class Preset:
     target_entropy: float | None = None
     critic_layer_norm: bool = False
     n_step: int = 1
+    crossq: bool = False
 
     def __post_init__(self) -> None:
         if not self.hidden or any(int(h) <= 0 for h in self.hidden):
@@ -89,6 +95,9 @@ class Preset:
             raise ValueError(f"collector must be one of {COLLECTORS}, got {self.collector!r}")
         if self.target_entropy is not None and not math.isfinite(float(self.target_entropy)):
             raise ValueError(f"target_entropy must be a finite number of nats or None, got {self.target_entropy!r}")
+        if self.crossq and self.critic_layer_norm:
+            raise ValueError("crossq and critic_layer_norm both normalise the critics (batch renormalisation, "
+                             "LayerNorm): choose one")
         if self.init_random_frames < 0:
             raise ValueError(f"init_random_frames must be >= 0, got {self.init_random_frames}")
 
@@ -105,6 +114,7 @@ class Preset:
         d.setdefault("target_entropy", None)  # runs saved before these fields existed
         d.setdefault("critic_layer_norm", False)
         d.setdefault("n_step", 1)
+        d.setdefault("crossq", False)
         return cls(**d)
 
     def with_(self, **changes: Any) -> "Preset":
