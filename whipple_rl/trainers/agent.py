@@ -166,19 +166,16 @@ def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=
     with torch.no_grad():  # materialise lazy shapes
         td = torch.zeros(2, n_obs)
         net(td)
-    target_entropy = "auto" if preset.target_entropy is None else float(preset.target_entropy)
-    if preset.crossq:
-        loss = CrossQLoss(actor, qvalue, num_qvalue_nets=2, loss_function="l2", alpha_init=preset.alpha_init,
-                          action_spec=actor.spec, target_entropy=target_entropy)
-    else:
-        loss = SACLoss(actor, qvalue, num_qvalue_nets=2, loss_function="l2", alpha_init=preset.alpha_init,
-                       action_spec=actor.spec, target_entropy=target_entropy, delay_qvalue=True)
-    loss.make_value_estimator(gamma=preset.gamma)
-    updater = (None if preset.crossq else PolyakUpdate(loss, tau=preset.tau) if fast
-               else SoftUpdate(loss, tau=preset.tau))
+    common = dict(num_qvalue_nets=2, loss_function="l2", alpha_init=preset.alpha_init, action_spec=actor.spec,
+                  target_entropy="auto" if preset.target_entropy is None else float(preset.target_entropy))
     adam = {"lr": preset.lr, "fused": True} if fast else {"lr": preset.lr}
     if preset.crossq:
+        loss, updater = CrossQLoss(actor, qvalue, **common), None   # no target critics to update
         adam["betas"] = (0.5, 0.999)
+    else:
+        loss = SACLoss(actor, qvalue, delay_qvalue=True, **common)
+        updater = PolyakUpdate(loss, tau=preset.tau) if fast else SoftUpdate(loss, tau=preset.tau)
+    loss.make_value_estimator(gamma=preset.gamma)
     optim_actor = torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), **adam)
     optim_critic = torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), **adam)
     optim_alpha = torch.optim.Adam([loss.log_alpha], **adam)
