@@ -350,6 +350,10 @@ def test_cli_crossq_replaces_the_recipes_layer_norm_and_a_crossq_run_resumes(tmp
     assert train(standin_config(out, total_steps=1000, preset=preset, resume=True)).status == "done"
     resumed = load_checkpoint(out)["loss"]
     assert all(int(resumed[k][0]) > n for k, n in tracked.items())
+    crossq_compiled = tmp_path / "cq-compiled"
+    with pytest.raises(ValueError, match="CrossQ preset .* runs eagerly"):
+        train(standin_config(crossq_compiled, total_steps=600, preset=preset, compile_update=True))
+    assert not crossq_compiled.exists()   # refused before the run folder is made
 
 
 def test_cli_train_and_resume(tmp_path, capsys):

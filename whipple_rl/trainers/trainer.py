@@ -174,6 +174,26 @@ class Trainer:
         if cfg.randomization is not None and not isinstance(cfg.randomization, DomainRandomization):
             raise ValueError(f"TrainConfig.randomization must be a DomainRandomization or None, "
                              f"got {type(cfg.randomization).__name__}")
+        if cfg.start_part not in (1, 2, 3, 4):
+            raise ValueError(f"start_part must be 1..4, got {cfg.start_part!r}")
+        if cfg.critic_warmup < 0:
+            raise ValueError(f"critic_warmup must be >= 0, got {cfg.critic_warmup!r}")
+        if cfg.speed_sampling not in SPEED_SAMPLING:
+            raise ValueError(f"speed_sampling must be one of {SPEED_SAMPLING}, got {cfg.speed_sampling!r}")
+        if cfg.val_speeds not in VALIDATION_SPEEDS:
+            raise ValueError(f"val_speeds must be one of {VALIDATION_SPEEDS}, got {cfg.val_speeds!r}")
+        if cfg.min_gap_complete is not None and (isinstance(cfg.min_gap_complete, bool)
+                                                 or int(cfg.min_gap_complete) != cfg.min_gap_complete
+                                                 or cfg.min_gap_complete < 0):
+            raise ValueError(f"min_gap_complete must be None or an int >= 0, got {cfg.min_gap_complete!r}")
+        if cfg.actor_average is not None and (isinstance(cfg.actor_average, bool)
+                                              or not 0.0 < float(cfg.actor_average) < 1.0):
+            raise ValueError(f"actor_average must be None or a decay in (0, 1), e.g. 0.999, got {cfg.actor_average!r}")
+        if cfg.actor_lr is not None and not float(cfg.actor_lr) > 0:
+            raise ValueError(f"actor_lr must be > 0, got {cfg.actor_lr!r}")
+        if cfg.compile_update and p.crossq:
+            raise ValueError("compile_update (--compile) compiles SACLoss; a CrossQ preset (--crossq) runs eagerly: "
+                             "choose one")
         ck_path = self.out / ckpt.CHECKPOINT_NAME
         self._resume_data = None
         if cfg.residual_lqr_deg is not None:
@@ -218,23 +238,6 @@ class Trainer:
         self.sac = build_sac(self.n_obs, p, limit=self.limit, obs_scale=self.obs_scale, fast=cfg.compile_update)
         self.loss_fn = CompiledSACLoss(self.sac.loss, compile=True) if cfg.compile_update else None
         self.curriculum = Curriculum(cfg.n_dec, cfg.for_part, cfg.lerp)
-        if cfg.start_part not in (1, 2, 3, 4):
-            raise ValueError(f"start_part must be 1..4, got {cfg.start_part!r}")
-        if cfg.critic_warmup < 0:
-            raise ValueError(f"critic_warmup must be >= 0, got {cfg.critic_warmup!r}")
-        if cfg.speed_sampling not in SPEED_SAMPLING:
-            raise ValueError(f"speed_sampling must be one of {SPEED_SAMPLING}, got {cfg.speed_sampling!r}")
-        if cfg.val_speeds not in VALIDATION_SPEEDS:
-            raise ValueError(f"val_speeds must be one of {VALIDATION_SPEEDS}, got {cfg.val_speeds!r}")
-        if cfg.min_gap_complete is not None and (isinstance(cfg.min_gap_complete, bool)
-                                                 or int(cfg.min_gap_complete) != cfg.min_gap_complete
-                                                 or cfg.min_gap_complete < 0):
-            raise ValueError(f"min_gap_complete must be None or an int >= 0, got {cfg.min_gap_complete!r}")
-        if cfg.actor_average is not None and (isinstance(cfg.actor_average, bool)
-                                              or not 0.0 < float(cfg.actor_average) < 1.0):
-            raise ValueError(f"actor_average must be None or a decay in (0, 1), e.g. 0.999, got {cfg.actor_average!r}")
-        if cfg.actor_lr is not None and not float(cfg.actor_lr) > 0:
-            raise ValueError(f"actor_lr must be > 0, got {cfg.actor_lr!r}")
         self.start_info = {"init_actor": None, "start_part": int(cfg.start_part)}
         if self._resume_data is None:
             self.curriculum.state.part = int(cfg.start_part)
