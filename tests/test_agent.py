@@ -5,8 +5,8 @@ import pytest
 import torch
 
 from whipple_rl.settings import feature_names
-from whipple_rl.trainers.agent import (FEATURE_DIVISORS, ObservationScale, build_sac, deterministic_actor,
-                                       observation_scale, sac_update)
+from whipple_rl.trainers.agent import (FEATURE_DIVISORS, ObservationScale, build_sac, check_fast_update,
+                                       deterministic_actor, observation_scale, sac_update)
 from whipple_rl.trainers.presets import PRESETS
 
 
@@ -153,6 +153,8 @@ def test_crossq_has_batch_renormalised_critics_and_no_target_critics():
         PRESETS["fast"].with_(crossq=True, critic_layer_norm=True)
     with pytest.raises(ValueError, match="CrossQ runs eagerly"):
         build_sac(16, PRESETS["fast"].with_(crossq=True), fast=True)
+    check_fast_update(PRESETS["fast"].with_(crossq=True), fast=False)   # eager CrossQ and compiled SAC are fine
+    check_fast_update(PRESETS["fast"], fast=True)
     d = PRESETS["fast"].to_dict()
     del d["crossq"]  # a run saved before the field existed
     assert Preset.from_dict(d).crossq is False

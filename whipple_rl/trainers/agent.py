@@ -147,6 +147,15 @@ def build_actor(n_obs: int, hidden: tuple[int, ...], limit: float = STEER_LIMIT,
     return actor, net
 
 
+def check_fast_update(preset: Preset, fast: bool) -> None:
+    """``ValueError`` when the compiled update (``fast``, ``--compile``) is asked for with a CrossQ
+    preset: the compiled update runs ``SACLoss``, CrossQ runs eagerly. ``build_sac`` checks it, and
+    the trainer before it makes the run folder."""
+    if fast and preset.crossq:
+        raise ValueError("a CrossQ preset (--crossq) cannot use the compiled update (fast=True, --compile), "
+                         "which compiles SACLoss: CrossQ runs eagerly; choose one")
+
+
 def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=None,
               fast: bool = False) -> SACParts:
     """All SAC parts for observations of length ``n_obs`` and hyper-parameters ``preset``; with
@@ -156,8 +165,7 @@ def build_sac(n_obs: int, preset: Preset, limit: float = STEER_LIMIT, obs_scale=
     parameters) and the target update a ``PolyakUpdate`` instead of TorchRL's ``SoftUpdate``: the
     same Adam and the same soft update to float tolerance. ``preset.crossq``: TorchRL's ``CrossQLoss``
     with batch-renormalised critics, no target updater, Adam beta1 = 0.5 (``Preset``)."""
-    if fast and preset.crossq:
-        raise ValueError("the compiled update (fast=True, --compile) runs SACLoss; CrossQ runs eagerly")
+    check_fast_update(preset, fast)
     actor, net = build_actor(n_obs, preset.hidden, limit, obs_scale)
     norm, renorm = preset.critic_layer_norm, preset.crossq
     q_net = (_mlp(n_obs + 1, 1, preset.hidden, norm, renorm) if obs_scale is None

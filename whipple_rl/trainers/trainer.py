@@ -33,7 +33,7 @@ from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 from ..envs.env import SPEED_SAMPLING
 from . import checkpoint as ckpt
 from .augment import mirror_transitions
-from .agent import build_sac, deterministic_actor, observation_scale, sac_update
+from .agent import build_sac, check_fast_update, deterministic_actor, observation_scale, sac_update
 from .compiled_loss import CompiledSACLoss
 from .nstep import STEPS_KEY, n_step_transitions
 from .collection import REPLAY_KEYS, Collection, run_env_factory, sigint, workers_ignore_ctrl_c
@@ -191,9 +191,7 @@ class Trainer:
             raise ValueError(f"actor_average must be None or a decay in (0, 1), e.g. 0.999, got {cfg.actor_average!r}")
         if cfg.actor_lr is not None and not float(cfg.actor_lr) > 0:
             raise ValueError(f"actor_lr must be > 0, got {cfg.actor_lr!r}")
-        if cfg.compile_update and p.crossq:
-            raise ValueError("compile_update (--compile) compiles SACLoss; a CrossQ preset (--crossq) runs eagerly: "
-                             "choose one")
+        check_fast_update(p, cfg.compile_update)
         ck_path = self.out / ckpt.CHECKPOINT_NAME
         self._resume_data = None
         if cfg.residual_lqr_deg is not None:
