@@ -13,7 +13,7 @@ from torchrl.envs import TransformedEnv
 from whipple_rl.bicycle import BicycleParameters, SteeringDrive
 from whipple_rl.envs.env import WhippleBicycleEnv
 from whipple_rl.policy_file import read_policy_metadata
-from whipple_rl.scenarios import LateralPushes, Push, heavier_rider
+from whipple_rl.scenarios import BicycleChange, DriveChange, LateralPushes, Push, heavier_rider
 from whipple_rl.trainers.collection import default_env_factory, worker_env
 from whipple_rl.trainers.randomization import (PRESETS, DomainRandomization, RandomizeRides,
                                                randomization_from_spec)
@@ -206,3 +206,23 @@ def test_training_envs_emit_only_the_training_keys():
         assert set(td["next"].keys()) == set(TRAINING_KEYS) | {"reward", "done", "terminated", "truncated"}
     finally:
         env.close()
+
+
+def test_nominal_fraction_leaves_that_share_of_rides_nominal():
+    mixed = dataclasses.replace(PRESETS["default"], nominal_fraction=0.5)
+    rng = np.random.default_rng(3)
+    draws = [mixed.draw(rng) for _ in range(400)]
+    nominal = [d for d in draws if d.bicycle == BicycleChange()]
+    assert 0.4 < len(nominal) / len(draws) < 0.6
+    for d in nominal:   # wholly nominal: drive, noise and pushes too
+        assert d.drive == DriveChange() and d.noise_scale == 0.0 and d.pushes.pushes == ()
+        assert d.bicycle.apply(BicycleParameters()) == BicycleParameters()
+    drawn = [d for d in draws if d.bicycle != BicycleChange()]
+    assert all(d.drive != DriveChange() and d.noise_scale > 0.0 for d in drawn)
+    assert DomainRandomization.from_dict(mixed.to_dict()) == mixed
+    # without it the draws are those of before (no extra number is taken from the generator)
+    assert PRESETS["default"].draw(np.random.default_rng(5)) == dataclasses.replace(
+        mixed, nominal_fraction=0.0).draw(np.random.default_rng(5))
+    for bad in (1.0, -0.1, True, "half"):
+        with pytest.raises(ValueError, match="nominal_fraction must be a number in"):
+            DomainRandomization(nominal_fraction=bad)

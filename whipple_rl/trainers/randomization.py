@@ -61,7 +61,9 @@ class DomainRandomization:
     noise_scale: factor on ``whipple_rl.scenarios.SENSOR_STD`` (Gaussian noise on the observation,
     fresh each step); push_rate: lateral pushes per second of riding (1/s, exponential gaps; 0:
     none), push_impulse: their impulse in N s (either side, equally likely), push_duration: s.
-    (1, 1) keeps a quantity nominal.
+    (1, 1) keeps a quantity nominal. nominal_fraction: the share of rides (in [0, 1)) that are left
+    wholly nominal (benchmark bicycle and drive, no noise, no pushes); the others are drawn from the
+    ranges.
     """
 
     mass_factor: tuple = (1.0, 1.0)
@@ -72,6 +74,7 @@ class DomainRandomization:
     push_rate: float = 0.0
     push_impulse: tuple = (0.0, 0.0)
     push_duration: float = 0.2
+    nominal_fraction: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("mass_factor", "trail_factor", "p_factor", "d_factor"):
@@ -84,6 +87,9 @@ class DomainRandomization:
                 raise ValueError(f"DomainRandomization.{name} must be a finite number >= 0, got {v!r}")
         if not self.push_duration > 0:
             raise ValueError(f"DomainRandomization.push_duration must be > 0 s, got {self.push_duration!r}")
+        f = self.nominal_fraction
+        if isinstance(f, bool) or not isinstance(f, (int, float)) or not 0.0 <= f < 1.0:
+            raise ValueError(f"DomainRandomization.nominal_fraction must be a number in [0, 1), got {f!r}")
         for i in (0, 1):   # the extreme bicycles must be valid (ValueError from BicycleParameters)
             self._bicycle(self.mass_factor[i], self.trail_factor[i])
 
@@ -92,9 +98,13 @@ class DomainRandomization:
         return BicycleChange(factors=tuple((n, mass) for n in REAR_BODY) + (("trail", trail),))
 
     def draw(self, rng: np.random.Generator) -> RideDraw:
-        """One ride's changes, drawn with ``rng`` (the same generator state gives the same draw)."""
+        """One ride's changes, drawn with ``rng`` (the same generator state gives the same draw).
+        With ``nominal_fraction`` > 0 a first number decides whether the ride stays nominal."""
         def u(r: tuple) -> float:
             return float(rng.uniform(*r))
+
+        if self.nominal_fraction > 0 and rng.random() < self.nominal_fraction:
+            return RideDraw(BicycleChange(), DriveChange(), LateralPushes(()), 0.0)
 
         bicycle = self._bicycle(u(self.mass_factor), u(self.trail_factor))
         drive = DriveChange(p_factor=u(self.p_factor), d_factor=u(self.d_factor))
