@@ -43,3 +43,25 @@ def plausible_observations():
     """``f(settings, n=64, seed=0)``: n plausible observations of ``settings`` (small lean and steer,
     2..7 m/s, the path a line or an arc with an offset and a heading error)."""
     return _plausible_observations
+
+
+def _processes_in_session(sid: int) -> list:
+    """Pids of the live processes of session ``sid`` (Linux /proc: field 6 of /proc/PID/stat)."""
+    pids = []
+    for name in os.listdir("/proc"):
+        if name.isdigit():
+            try:
+                with open(f"/proc/{name}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if fields[0] != "Z" and int(fields[3]) == sid:
+                pids.append(int(name))
+    return pids
+
+
+@pytest.fixture
+def session_processes():
+    """``session_processes(sid)``: the live processes of a session (a command started with
+    ``start_new_session=True`` has its pid as sid), to check that no worker outlives its command."""
+    return _processes_in_session

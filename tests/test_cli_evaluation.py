@@ -1,5 +1,6 @@
 """The evaluate, ride, explain and demo commands end to end on tiny policies and short rides."""
 import json
+import sys
 
 import numpy as np
 import pytest
@@ -202,3 +203,30 @@ def test_evaluate_a_run_folder_draws_its_training_curve(tmp_path):
     _png(out / "training_prop-0.png")
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["policies"][0]["label"] == "prop-0" and metrics["policies"][0]["settings"] == "prop"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_ctrl_c_stops_a_sweep_without_riding_the_rest(tmp_path, session_processes):
+    import os
+    import signal
+    import subprocess
+    import time
+
+    # 21 benchmark rides of the LQR in two workers: about a minute on two cores
+    cmd = [sys.executable, "-m", "whipple_rl.cli", "evaluate", "--policy", "lqr", "--paths", "benchmark",
+           "--workers", "2", "--no-figures", "--no-progress", "--out", str(tmp_path / "ev")]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            env={**os.environ, "OMP_NUM_THREADS": "1"})
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(session_processes(proc.pid)) < 4:   # main, tracker, 2 workers
+        time.sleep(0.1)
+    time.sleep(2.0)
+    stopped = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    waited = time.monotonic() - stopped
+    assert proc.returncode == 130 and "whipple-rl evaluate: stopped" in err and "Traceback" not in err, err
+    assert waited < 30.0     # the rides under way finish (the slowest, 2 m/s, take seconds); the rest never start
+    time.sleep(0.5)
+    assert session_processes(proc.pid) == []
+    assert not (tmp_path / "ev" / "metrics.json").exists()

@@ -3,6 +3,7 @@ scenario data and policy wrappers, and a tiny suite run."""
 import dataclasses
 import json
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -318,3 +319,106 @@ def test_cli_robustness_writes_json_and_figures(tmp_path, capsys):
     assert "elements[0]" in capsys.readouterr().err and not (tmp_path / "x").exists()
     assert main(["robustness", "--policy", "lqr", "--families", "wind", "--out", str(tmp_path / "y")]) == 2
     assert "unknown family" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- the journal: stop and resume
+def _counting_run_job(monkeypatch):
+    ridden = []
+    real = rb.run_job
+
+    def run_job(job):
+        ridden.append((job.label, job.family, job.level))
+        return real(job)
+
+    monkeypatch.setattr(rb, "run_job", run_job)
+    return ridden
+
+
+def _same_rides(a, b):
+    keep = ("policy", "family", "level", "path", "speed", "failed", "failure_kind", "mean_distance", "steps")
+    return [{k: r[k] for k in keep} for r in a] == [{k: r[k] for k in keep} for r in b]
+
+
+def test_the_journal_keeps_each_ride_and_resume_rides_only_the_missing_ones(tmp_path, monkeypatch):
+    journal = tmp_path / "rides.jsonl"
+    kw = dict(labels=["lean"], families=["delay"], quick=True, plan=_tiny_plan(), workers=1, progress=False)
+    full = rb.run_suite([SteerIntoLeanPolicy()], journal=journal, **kw)
+    lines = journal.read_text().splitlines()
+    assert len(lines) == len(full["rides"]) == 4 and full["reused_rides"] == 0
+    assert len(rb.read_journal(journal)) == 4
+    # a stop after two rides, the third cut off while it was written
+    journal.write_text("\n".join(lines[:2]) + "\n" + lines[2][:25])
+    ridden = _counting_run_job(monkeypatch)
+    again = rb.run_suite([SteerIntoLeanPolicy()], journal=journal, resume=True, **kw)
+    assert again["reused_rides"] == 2 and len(ridden) == 2 and _same_rides(again["rides"], full["rides"])
+    assert len(rb.read_journal(journal)) == 4
+    # a policy added later rides alone
+    ridden.clear()
+    both = rb.run_suite([SteerIntoLeanPolicy(), SteerIntoLeanPolicy(k_roll=-2.5)], journal=journal, resume=True,
+                        **{**kw, "labels": ["lean", "lean2"]})
+    assert both["reused_rides"] == 4 and {r[0] for r in ridden} == {"lean2"} and len(ridden) == 4
+    # the full ladder (1, 2, 3, 4 steps) on the same plan shares the nominal ride and levels 1 and 2 with
+    # the quick one (1, 2, 4): only levels 3 (3 steps) and 4 ride; another seed rides everything again
+    ridden.clear()
+    rb.run_suite([SteerIntoLeanPolicy()], journal=journal, resume=True, **{**kw, "quick": False})
+    assert ridden == [("lean", "delay", 3), ("lean", "delay", 4)]
+    ridden.clear()
+    rb.run_suite([SteerIntoLeanPolicy()], journal=journal, resume=True,
+                 **{**kw, "plan": dataclasses.replace(_tiny_plan(), seed=1)})
+    assert len(ridden) == 4
+    # without resume the journal starts afresh
+    ridden.clear()
+    rb.run_suite([SteerIntoLeanPolicy()], journal=journal, **kw)
+    assert len(ridden) == 4 and len(journal.read_text().splitlines()) == 4
+
+
+def test_a_stopped_suite_keeps_the_rides_it_finished(tmp_path, monkeypatch):
+    journal = tmp_path / "rides.jsonl"
+    real = rb.run_job
+    calls = []
+
+    def stopped_at_the_third(job):
+        calls.append(job)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(job)
+
+    monkeypatch.setattr(rb, "run_job", stopped_at_the_third)
+    with pytest.raises(KeyboardInterrupt):
+        rb.run_suite([SteerIntoLeanPolicy()], labels=["lean"], families=["delay"], quick=True, plan=_tiny_plan(),
+                     workers=1, progress=False, journal=journal)
+    assert len(rb.read_journal(journal)) == 2
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_cli_sigterm_stops_the_workers_keeps_the_rides_and_resume_finishes(tmp_path, session_processes):
+    import os
+    import signal
+    import subprocess
+    import time
+
+    path_file = tmp_path / "line.json"
+    path_file.write_text(json.dumps({"elements": [{"type": "line", "length": 60.0}]}))
+    out = tmp_path / "rob"
+    cmd = [sys.executable, "-m", "whipple_rl.cli", "robustness", "--policy", "lqr", "--quick", "--families",
+           "delay,noise,actuator", "--path", str(path_file), "--speeds", "4", "--workers", "2", "--no-progress",
+           "--no-figures", "--out", str(out)]
+    journal = out / rb.JOURNAL_NAME
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            env={**os.environ, "OMP_NUM_THREADS": "1"})
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (journal.is_file() and journal.read_text().count("\n") >= 1):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    kept = len(rb.read_journal(journal))
+    assert 1 <= kept < 10 and f"stopped: {kept} rides are kept" in err
+    time.sleep(0.5)
+    assert session_processes(proc.pid) == []      # no worker left behind
+    done = subprocess.run(cmd + ["--resume"], stderr=subprocess.PIPE, text=True, timeout=300,
+                          env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert done.returncode == 0, done.stderr
+    assert f"10 rides, {kept} of them from {rb.JOURNAL_NAME}" in done.stderr
+    record = json.loads((out / "robustness.json").read_text())
+    assert len(record["rides"]) == 10 and record["reused_rides"] == kept

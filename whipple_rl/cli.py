@@ -10,6 +10,9 @@ import argparse
 import importlib
 import sys
 
+#: exit code of a command stopped by Ctrl-C (``robustness`` also by SIGTERM): 128 + SIGINT, as a shell
+EXIT_STOPPED = 130
+
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("whipple_rl.evaluation.demo", "ride the shipped agent around the benchmark path and plot"),
@@ -57,7 +60,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog=f"whipple-rl {name}", description=help_)
     module.add_arguments(parser)
     args = parser.parse_args(rest)
-    return int(module.run(args) or 0)
+    try:
+        return int(module.run(args) or 0)
+    except KeyboardInterrupt:   # Ctrl-C: a line instead of a traceback, and the shell's code for it
+        print(f"whipple-rl {name}: stopped", file=sys.stderr)
+        return EXIT_STOPPED
 
 
 if __name__ == "__main__":  # pragma: no cover

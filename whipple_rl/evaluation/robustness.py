@@ -21,8 +21,10 @@ simulation counts as a failure of kind ``solver``. Build your own scenarios with
 """
 from __future__ import annotations
 
+import json
 import math
 import os
+import signal
 import sys
 import time
 import warnings
@@ -35,7 +37,7 @@ from whipple_rl.evaluation.scenarios import (ActionDelay, BicycleChange, DriveCh
                                              ObservationNoise, Push, Scenario, StartChange, heavier_rider)
 
 __all__ = ["FAMILIES", "Family", "RidePlan", "FULL_PLAN", "QUICK_PLAN", "RobustJob", "family_scenario",
-           "make_jobs", "run_job", "run_suite", "summarise", "FAILURE_KINDS", "plot_suite", "format_table"]
+           "make_jobs", "run_job", "run_suite", "job_key", "read_journal", "JOURNAL_NAME", "summarise", "FAILURE_KINDS", "plot_suite", "format_table"]
 
 #: failure kinds counted per row
 FAILURE_KINDS = ("roll", "distance", "solver", "policy")
@@ -259,6 +261,44 @@ def _speed_index(speed: float) -> int:
     return int(np.argmin(np.abs(grid - float(speed))))
 
 
+def job_key(job: RobustJob) -> str:
+    """What identifies a ride of the suite across runs, as a JSON string: every field of ``job`` but
+    the policy object (the policy is named by its label; the scenario by its repr)."""
+    return json.dumps([job.label, job.family, job.level, job.severity, job.level_label, repr(job.scenario),
+                       job.path_kind, job.path_name, job.speed, job.duration, job.ride_index, job.seed, job.repeat,
+                       job.speed_index, job.settings])
+
+
+#: the journal's name in the output folder of ``whipple-rl robustness``
+JOURNAL_NAME = "robustness-rides.jsonl"
+
+
+def _journal_line(key: str, row: dict) -> str:
+    """One ride of a journal: {"key": job_key, "row": the ride's row} as a JSON line (numpy scalars as
+    numbers, NaN as NaN)."""
+    return json.dumps({"key": key, "row": row},
+                      default=lambda v: v.item() if hasattr(v, "item") else str(v)) + "\n"
+
+
+def read_journal(path) -> dict[str, dict]:
+    """The rides of a journal (``run_suite(journal=...)``): job key -> ride row. A missing file is
+    empty; a line that does not parse (the last one, cut off by a stop) is skipped."""
+    from pathlib import Path
+
+    path = Path(path)
+    rows: dict[str, dict] = {}
+    if not path.is_file():
+        return rows
+    for line in path.read_text().splitlines():
+        try:
+            entry = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(entry, dict) and isinstance(entry.get("key"), str) and isinstance(entry.get("row"), dict):
+            rows[entry["key"]] = entry["row"]
+    return rows
+
+
 # ---------------------------------------------------------------------------- one ride (in a worker)
 _ENVS: dict[tuple, Any] = {}
 
@@ -327,6 +367,7 @@ def run_job(job: RobustJob) -> dict:
 
 
 def _init_worker() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C stops the suite in the main process, not a ride
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("MPLBACKEND", "Agg")
     import torch
@@ -364,14 +405,24 @@ def summarise(rides: Sequence[dict]) -> list[dict]:
 def run_suite(policies: Sequence[Any], labels: Sequence[str] | None = None, quick: bool = False,
               plan: RidePlan | None = None, families: Sequence[str] | None = None, scenarios: dict | None = None,
               settings: str | None = None, workers: int | None = None, progress: bool = True,
-              status_every_s: float | None = 60.0) -> dict:
+              status_every_s: float | None = 60.0, journal=None, resume: bool = False) -> dict:
     """Ride the suite for ``policies`` (specs for ``load_policy`` or picklable policy objects).
 
     quick: three levels per family and ``QUICK_PLAN`` (unless ``plan`` is given). workers: processes
     (default ``min(2, cpu count)``; 1 rides in this process). progress: a tqdm bar over the rides;
     without it a status line on stderr (rides done, run time) at most every ``status_every_s`` seconds of run
-    time and after the last ride (None: silent). Returns ``{"results": rows per cell,
-    "rides": rows per ride, "wall_time_s", "quick", "families", "plan"}``.
+    time and after the last ride (None: silent).
+
+    journal: a file (JSON lines) that gets each ride's row as soon as the ride ends, so that a suite
+    stopped by Ctrl-C, SIGTERM (through the CLI) or an error keeps every ride it finished; it is
+    started afresh unless ``resume``. resume: rides already in ``journal`` (same policy label,
+    family, level, scenario, path, speed, duration and seed: ``job_key``) are not ridden again but
+    their rows reused, and the new rides are appended; so a stopped suite goes on where it stopped,
+    and a policy added to an earlier suite rides alone. On a stop the rides under way in the workers
+    finish and are kept, then the KeyboardInterrupt (or the error) propagates.
+
+    Returns ``{"results": rows per cell, "rides": rows per ride, "wall_time_s", "quick", "families",
+    "plan", "reused_rides"}`` (``reused_rides``: rows taken from the journal).
     """
     from whipple_rl.evaluation.policies import load_policy
 
@@ -382,49 +433,76 @@ def run_suite(policies: Sequence[Any], labels: Sequence[str] | None = None, quic
     jobs = make_jobs(policies, labels, plan, families=families, quick=quick, scenarios=scenarios, settings=settings)
     for p in policies:   # bad names and layouts fail here, before any ride
         load_policy(p, settings=settings)
+    rows: list[dict | None] = [None] * len(jobs)
+    keys = [job_key(job) for job in jobs]
+    if journal is not None:
+        from pathlib import Path
+
+        journal = Path(journal)
+        journal.parent.mkdir(parents=True, exist_ok=True)
+        earlier = read_journal(journal) if resume else {}
+        rows = [earlier.get(key) for key in keys]
+        # written again without a line a stop may have cut off (the next ride goes on a line of its own)
+        journal.write_text("".join(_journal_line(key, row) for key, row in earlier.items()))
+    reused = sum(r is not None for r in rows)
+    todo = [k for k in range(len(jobs)) if rows[k] is None]
     if workers is None:
         workers = min(2, os.cpu_count() or 1)
-    workers = max(1, min(int(workers), len(jobs)))
+    workers = max(1, min(int(workers), len(todo)))
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=len(jobs), desc="robustness", unit="ride")
+        bar = tqdm(total=len(jobs), initial=reused, desc="robustness", unit="ride")
     start = time.perf_counter()
-    rows: list[dict | None] = [None] * len(jobs)
-    done, last_status = 0, start   # rides finished, time of the last status line
+    done, last_status = reused, start   # rides finished (reused ones included), time of the last status line
 
-    def finished(k: int) -> None:
+    def finished(k: int, row: dict) -> None:
         nonlocal done, last_status
-        r = rows[k]
+        rows[k] = row
+        if journal is not None:
+            with journal.open("a") as f:
+                f.write(_journal_line(keys[k], row))
         done += 1
         if bar is not None:
             bar.update(1)
-            bar.set_postfix_str(f"{r['policy'][-16:]} {r['family']} {r['level_label'][:18]}")
+            bar.set_postfix_str(f"{row['policy'][-16:]} {row['family']} {row['level_label'][:18]}")
         elif status_every_s is not None:
             now = time.perf_counter()
             if now - last_status >= status_every_s or done == len(jobs):
                 last_status = now
                 print(f"robustness: {done}/{len(jobs)} rides, {(now - start) / 60.0:.1f} min run time, last "
-                      f"{r['policy'][-24:]} {r['family']} {r['level_label']}", file=sys.stderr, flush=True)
+                      f"{row['policy'][-24:]} {row['family']} {row['level_label']}", file=sys.stderr, flush=True)
 
     try:
-        if workers == 1:
-            for k, job in enumerate(jobs):
-                rows[k] = run_job(job)
-                finished(k)
+        if workers == 1 or len(todo) <= 1:
+            for k in todo:
+                finished(k, run_job(jobs[k]))
         else:
             import multiprocessing as mp
             from concurrent.futures import ProcessPoolExecutor, as_completed
 
-            order = sorted(range(len(jobs)), key=lambda k: -_expected_steps(jobs[k]))
+            order = sorted(todo, key=lambda k: -_expected_steps(jobs[k]))
             with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                      initializer=_init_worker) as pool:
                 futures = {pool.submit(run_job, jobs[k]): k for k in order}
-                for fut in as_completed(futures):
-                    k = futures[fut]
-                    rows[k] = fut.result()
-                    finished(k)
+                try:
+                    for fut in as_completed(futures):
+                        finished(futures[fut], fut.result())
+                except BaseException:
+                    # stopped (or an error): no new rides; those under way finish and are kept. Each
+                    # future is cancelled here (shutdown(cancel_futures=True) would cancel them in
+                    # the pool's thread later, and as_completed is not woken by that)
+                    for fut in futures:
+                        fut.cancel()
+                    running = [f for f in futures if not f.cancelled() and rows[futures[f]] is None]
+                    if running:
+                        print(f"robustness: stopping; the {len(running)} rides under way finish first (under a "
+                              "minute each) and are kept", file=sys.stderr, flush=True)
+                    for fut in as_completed(running):
+                        if fut.exception() is None:
+                            finished(futures[fut], fut.result())
+                    raise
     finally:
         if bar is not None:
             bar.close()
@@ -435,7 +513,7 @@ def run_suite(policies: Sequence[Any], labels: Sequence[str] | None = None, quic
                               for k, s in enumerate(FAMILIES[name].quick if quick else FAMILIES[name].levels, 1)]}
             for name in (families if families is not None else FAMILIES)}
     return {"results": summarise(rides), "rides": rides, "wall_time_s": wall, "quick": bool(quick),
-            "families": fams, "policies": labels,
+            "families": fams, "policies": labels, "reused_rides": reused,
             "plan": {"benchmark_speeds": list(plan.benchmark_speeds), "random_speeds": list(plan.random_speeds),
                      "n_random": plan.n_random, "benchmark_duration_s": plan.benchmark_duration,
                      "random_duration_s": plan.random_duration, "seed": plan.seed,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Sequence
@@ -127,6 +128,7 @@ def _run_indexed(args):
 def _init_worker(queue=None) -> None:
     global _PROGRESS_QUEUE
     _PROGRESS_QUEUE = queue
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C stops the sweep in the main process, not a ride
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("MPLBACKEND", "Agg")
     try:
@@ -243,21 +245,28 @@ def sweep(policies: Sequence[Any], speeds: Iterable[float] = DEFAULT_SPEEDS, pat
                 futures = {pool.submit(_run_indexed, jobs[k]): k for k in order}
                 pending = set(futures)
                 total = sum(expected)
-                while pending:
-                    finished, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
-                    if queue is not None:   # steps made in the workers (capped at the total)
-                        n = 0
-                        while not queue.empty():
-                            n += queue.get_nowait()
-                        bar.update(max(0, min(n, total - bar.n)))
-                    for fut in finished:
-                        k = futures[fut]
-                        rows[k] = fut.result()
-                        if bar is not None:   # a failed ride ends early: count the steps it did not make
-                            bar.update(max(0, min(expected[k] - int(rows[k]["steps"]), total - bar.n)))
-                            bar.set_postfix_str(f"{rows[k]['policy'][-20:]} {rows[k]['path']} {rows[k]['speed']:g} m/s")
-                        elif callable(progress):
-                            progress(rows[k])
+                try:
+                    while pending:
+                        finished, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+                        if queue is not None:   # steps made in the workers (capped at the total)
+                            n = 0
+                            while not queue.empty():
+                                n += queue.get_nowait()
+                            bar.update(max(0, min(n, total - bar.n)))
+                        for fut in finished:
+                            k = futures[fut]
+                            rows[k] = fut.result()
+                            if bar is not None:   # a failed ride ends early: count the steps it did not make
+                                bar.update(max(0, min(expected[k] - int(rows[k]["steps"]), total - bar.n)))
+                                bar.set_postfix_str(f"{rows[k]['policy'][-20:]} {rows[k]['path']} {rows[k]['speed']:g} m/s")
+                            elif callable(progress):
+                                progress(rows[k])
+                except BaseException:
+                    # stopped (Ctrl-C) or an error: no new ride starts; leaving the pool waits for
+                    # the rides under way
+                    for fut in futures:
+                        fut.cancel()
+                    raise
             if bar is not None:
                 bar.update(max(0, sum(expected) - bar.n))
     finally:
