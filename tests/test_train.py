@@ -376,13 +376,13 @@ def test_cli_train_and_resume(tmp_path, capsys):
 def _report_sigint_disposition(conn):
     import signal
 
-    conn.send(signal.getsignal(signal.SIGINT) == signal.SIG_IGN)
+    conn.send(signal.getsignal(signal.SIGINT) == signal.SIG_IGN == signal.getsignal(signal.SIGTERM))
     conn.close()
 
 
 @pytest.mark.parametrize("method", ["spawn", "fork"])
 def test_workers_start_ignoring_ctrl_c_while_the_main_process_keeps_its_handler(method):
-    """Inside workers_ignore_ctrl_c a started process ignores SIGINT, but the main process keeps its
+    """Inside workers_ignore_stop_signals a started process ignores SIGINT and SIGTERM, but the main process keeps its
     handler between the starts (a Ctrl-C during the workers' start-up must not be lost); the handler
     is back in place after each start and Process.start is restored after the block."""
     import multiprocessing
@@ -395,14 +395,14 @@ def test_workers_start_ignoring_ctrl_c_while_the_main_process_keeps_its_handler(
     previous = signal.signal(signal.SIGINT, lambda *a: seen.append(1))
     original_start = multiprocessing.process.BaseProcess.start
     try:
-        with tr.workers_ignore_ctrl_c():
+        with tr.workers_ignore_stop_signals():
             handler = signal.getsignal(signal.SIGINT)
             parent, child = ctx.Pipe()
             proc = ctx.Process(target=_report_sigint_disposition, args=(child,))
             proc.start()
             child.close()
             assert signal.getsignal(signal.SIGINT) is handler and handler != signal.SIG_IGN
-            assert parent.recv() is True            # the child ignores SIGINT
+            assert parent.recv() is True            # the child ignores SIGINT and SIGTERM
             proc.join(timeout=60)
             signal.raise_signal(signal.SIGINT)      # reaches the handler inside the block
         assert seen == [1]
@@ -443,10 +443,12 @@ def test_a_closed_parallel_env_restarted_for_new_ranges_starts_workers_ignoring_
     assert env.ignores is True and env.ranges == "part 2" and collection._pending_ranges is None
 
 
-def test_first_ctrl_c_to_the_process_group_stops_a_multiasync_run(tmp_path):
-    """A real SIGINT to the whole process group (what a terminal's Ctrl-C sends) while two
-    MultiAsyncCollector workers run: the workers ignore it, the main process stops at its next batch,
-    writes the checkpoint and exits 0 (one SIGINT, not two)."""
+@pytest.mark.parametrize("signum_name, message", [("SIGINT", "Ctrl-C: stopping"), ("SIGTERM", "SIGTERM: stopping")])
+def test_first_ctrl_c_to_the_process_group_stops_a_multiasync_run(tmp_path, signum_name, message):
+    """A real SIGINT to the whole process group (what a terminal's Ctrl-C sends), or SIGTERM to it
+    (what a batch scheduler sends to a job's processes), while two MultiAsyncCollector workers run:
+    the workers ignore it, the main process stops at its next batch, writes the checkpoint and exits 0
+    (one signal, not two)."""
     import os
     import signal
     import subprocess
@@ -466,7 +468,7 @@ def test_first_ctrl_c_to_the_process_group_stops_a_multiasync_run(tmp_path):
             time.sleep(0.5)
         time.sleep(1.0)
         assert proc.poll() is None, proc.stdout.read().decode()
-        os.killpg(proc.pid, signal.SIGINT)
+        os.killpg(proc.pid, getattr(signal, signum_name))
         text = proc.communicate(timeout=90)[0].decode()
     finally:
         if proc.poll() is None:
@@ -475,7 +477,7 @@ def test_first_ctrl_c_to_the_process_group_stops_a_multiasync_run(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and summary["steps"] > 0
     assert load_checkpoint(out)["counters"]["steps"] == summary["steps"]
-    assert "Ctrl-C: stopping" in text
+    assert message in text
 
 
 def test_status_lines_without_progress_bar(tmp_path, capsys):

@@ -367,7 +367,8 @@ def run_job(job: RobustJob) -> dict:
 
 
 def _init_worker() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C stops the suite in the main process, not a ride
+    for signum in (signal.SIGINT, signal.SIGTERM):   # a stop to the process group stops the suite in the
+        signal.signal(signum, signal.SIG_IGN)          # main process, not a ride
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("MPLBACKEND", "Agg")
     import torch

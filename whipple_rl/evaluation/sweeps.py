@@ -128,7 +128,8 @@ def _run_indexed(args):
 def _init_worker(queue=None) -> None:
     global _PROGRESS_QUEUE
     _PROGRESS_QUEUE = queue
-    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C stops the sweep in the main process, not a ride
+    for signum in (signal.SIGINT, signal.SIGTERM):   # a stop to the process group stops the sweep in the
+        signal.signal(signum, signal.SIG_IGN)          # main process, not a ride
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("MPLBACKEND", "Agg")
     try:

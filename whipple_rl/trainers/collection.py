@@ -1,4 +1,4 @@
-"""Experience collection for the training loop: the collector, its workers' envs, and Ctrl-C.
+"""Experience collection for the training loop: the collector, its workers' envs, and stopping.
 
 ``Collection`` runs a TorchRL collector in one of the preset's modes (``preset.collector``):
 "parallel" (a ``Collector`` over a ``ParallelEnv`` of ``preset.workers`` worker processes;
@@ -6,8 +6,8 @@ collection and updates alternate), "thread" (the same collector in a background 
 actor copy) or "multiasync" (TorchRL ``MultiAsyncCollector``: worker processes run env and policy and
 hand over whole batches while the main process learns; curriculum ranges reach them through
 ``sync.SharedCurriculum``). Each worker's env is ``worker_env``: only the keys learning needs leave
-it. Worker processes start with SIGINT ignored (``workers_ignore_ctrl_c``), so that a Ctrl-C
-reaches only the main process, which stops them itself.
+it. Worker processes start with SIGINT and SIGTERM ignored (``workers_ignore_stop_signals``), so
+that a Ctrl-C or a scheduler's SIGTERM reaches only the main process, which stops them itself.
 """
 from __future__ import annotations
 
@@ -59,36 +59,40 @@ def _in_main_thread() -> bool:
 
 
 @contextmanager
-def sigint(handler):
-    """SIGINT handled by ``handler`` (a function or ``signal.SIG_IGN``) inside the block, the previous
-    handler restored after it; nothing changes outside the main thread (signal handlers can be set
-    nowhere else)."""
+def sigint(handler, also=()):
+    """SIGINT (and the signals ``also``, e.g. ``(signal.SIGTERM,)``) handled by ``handler`` (a function
+    or ``signal.SIG_IGN``) inside the block, the previous handlers restored after it; nothing changes
+    outside the main thread (signal handlers can be set nowhere else)."""
     if not _in_main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGINT, handler)
+    signums = (signal.SIGINT, *also)
+    previous = [signal.signal(signum, handler) for signum in signums]
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for signum, handler_before in zip(signums, previous):
+            signal.signal(signum, handler_before)
 
 
 @contextmanager
-def workers_ignore_ctrl_c():
-    """Worker processes started inside the block start with SIGINT ignored (inherited through fork
-    and exec; Python keeps an ignored SIGINT ignored), so that a Ctrl-C to the process group reaches
-    only the main process, which stops the workers itself (workers that die first can leave the main
-    process waiting for their data).
+def workers_ignore_stop_signals():
+    """Worker processes started inside the block start with SIGINT and SIGTERM ignored (inherited
+    through fork and exec; Python keeps an ignored signal ignored), so that a Ctrl-C to the process
+    group, or a SIGTERM to all of a job's processes (what batch schedulers send), reaches only the
+    main process, which stops the workers itself (workers that die first can leave the main process
+    waiting for their data). The collector's close still ends them: TorchRL kills a worker that does
+    not exit after its terminate.
 
-    SIGINT is ignored in this process only while each ``Process.start()`` runs (the fork, or fork
-    and exec), not for the whole block: the block also waits for the workers to build their envs,
-    seconds on a loaded machine, and a Ctrl-C in that wait must still reach the run's handler."""
+    The signals are ignored in this process only while each ``Process.start()`` runs (the fork, or
+    fork and exec), not for the whole block: the block also waits for the workers to build their
+    envs, seconds on a loaded machine, and a stop in that wait must still reach the run's handler."""
     import multiprocessing.process as mp_process
 
     original = mp_process.BaseProcess.start
 
     def start(process):
-        with sigint(signal.SIG_IGN):   # no change outside the main thread (signal's rule)
+        with sigint(signal.SIG_IGN, also=(signal.SIGTERM,)):   # no change outside the main thread
             return original(process)
 
     mp_process.BaseProcess.start = start
@@ -206,7 +210,7 @@ class Collection:
         r, self._pending_ranges = self._pending_ranges, None
         if r is not None:
             if self.workers > 1 and getattr(self.env, "is_closed", False):
-                with workers_ignore_ctrl_c():   # restarted workers must ignore Ctrl-C too
+                with workers_ignore_stop_signals():   # restarted workers must ignore the stop signals too
                     self.env.start()
             self.env.set_reset_ranges(r)
 

@@ -18,6 +18,7 @@ import json
 import math
 import random
 import shutil
+import signal
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -36,7 +37,7 @@ from .augment import mirror_transitions
 from .agent import build_sac, check_fast_update, deterministic_actor, observation_scale, sac_update
 from .compiled_loss import CompiledSACLoss
 from .nstep import STEPS_KEY, n_step_transitions
-from .collection import REPLAY_KEYS, Collection, run_env_factory, sigint, workers_ignore_ctrl_c
+from .collection import REPLAY_KEYS, Collection, run_env_factory, sigint, workers_ignore_stop_signals
 from .curriculum import ETA_E, ETA_Y, Curriculum, ValidationSchedule, validation_success
 from .presets import PRESETS, Preset
 from .randomization import DomainRandomization
@@ -130,17 +131,19 @@ class _NaNLoss(RuntimeError):
 
 
 def _ctrl_c_requests_stop(trainer: "Trainer"):
-    """Ctrl-C (SIGINT) while training: the first sets ``trainer.stop_requested`` (the loop stops at
-    its next batch, writes the checkpoint and exits 0), a second raises KeyboardInterrupt at once."""
+    """Ctrl-C (SIGINT) or SIGTERM (``kill PID``, a batch scheduler's stop) while training: the first
+    sets ``trainer.stop_requested`` (the loop stops at its next batch, writes the checkpoint and exits
+    0), a second raises KeyboardInterrupt at once."""
 
     def handler(signum, frame):
         if trainer.stop_requested:
             raise KeyboardInterrupt
         trainer.stop_requested = True
-        print("\nCtrl-C: stopping after the current batch and writing a checkpoint "
+        name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
+        print(f"\n{name}: stopping after the current batch and writing a checkpoint "
               "(Ctrl-C again to stop at once)", flush=True)
 
-    return sigint(handler)
+    return sigint(handler, also=(signal.SIGTERM,))
 
 
 class Trainer:
@@ -684,7 +687,7 @@ class Trainer:
         ranges_key = self.curriculum.ranges_key(self.steps)
         try:
             if self.steps < cfg.total_steps:
-                with workers_ignore_ctrl_c():
+                with workers_ignore_stop_signals():
                     self.collection.start(self._ranges_spec())
             while self.steps < cfg.total_steps:
                 if self.stop_requested:

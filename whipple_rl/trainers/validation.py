@@ -20,7 +20,7 @@ import torch
 from tensordict.nn import TensorDictModule
 
 from .agent import STEER_LIMIT, deterministic_actor
-from .collection import workers_ignore_ctrl_c
+from .collection import workers_ignore_stop_signals
 from .curriculum import ride_error, validation_success
 
 
@@ -135,7 +135,7 @@ class ValidationHelper:
         self._proc = ctx.Process(target=_helper_loop, name="validation-helper", daemon=True,
                                  args=(child, self.stop_event, factory, settings, seed, dict(env_kwargs),
                                        n_obs, tuple(hidden), obs_scale, float(limit)))
-        with workers_ignore_ctrl_c():
+        with workers_ignore_stop_signals():
             self._proc.start()
         child.close()
         self._busy = False
@@ -194,7 +194,7 @@ class ValidationHelper:
                 pass
             self._proc.join(timeout_s)
         if self._proc.is_alive():
-            self._proc.terminate()
+            self._proc.kill()   # it ignores SIGTERM (workers_ignore_stop_signals)
             self._proc.join(timeout_s)
         self._conn.close()
 
