@@ -37,7 +37,8 @@ from whipple_rl.evaluation.scenarios import (ActionDelay, BicycleChange, DriveCh
                                              ObservationNoise, Push, Scenario, StartChange, heavier_rider)
 
 __all__ = ["FAMILIES", "Family", "RidePlan", "FULL_PLAN", "QUICK_PLAN", "RobustJob", "family_scenario",
-           "make_jobs", "run_job", "run_suite", "job_key", "read_journal", "JOURNAL_NAME", "summarise", "FAILURE_KINDS", "plot_suite", "format_table"]
+           "make_jobs", "run_job", "run_suite", "job_key", "read_journal", "JOURNAL_NAME", "summarise",
+           "FAILURE_KINDS", "plot_suite", "format_table"]
 
 #: failure kinds counted per row
 FAILURE_KINDS = ("roll", "distance", "solver", "policy")
