@@ -19,6 +19,10 @@ finished seeds. After training, each seed's deployed agent (``policy.pt``) and, 
 ``OUT/learning.md``) and the figures
 ``OUT/T_benchmark.png``, ``OUT/T_random.png`` and ``OUT/validation_minutes.png``. The rides of a run
 are cached in ``OUT/<run>/learning-eval.json``, so an interrupted evaluation also resumes.
+SIGTERM (``kill PID``, a batch scheduler's stop) stops the benchmark like Ctrl-C: while a seed
+trains, at the run's next batch with a checkpoint (the trainer's own handler); while agents are
+ridden, without starting another ride, the agents ridden whole so far cached and the ride workers
+stopped (exit code 130).
 See docs/learning-benchmark.md.
 """
 from __future__ import annotations
@@ -27,6 +31,7 @@ import argparse
 import dataclasses
 import json
 import shlex
+import signal
 import sys
 import time
 from pathlib import Path
@@ -418,6 +423,15 @@ def main(argv: list[str] | None = None) -> int:
         + str(out) + ("" if args.no_eval else f"; evaluation plan {plan.name!r}"))
     records = []
     baseline = None
+    from whipple_rl.trainers.collection import sigint
+
+    # SIGTERM raises KeyboardInterrupt, as Ctrl-C does (the trainer handles both itself while a seed trains)
+    with sigint(signal.default_int_handler, also=(signal.SIGTERM,)):
+        return _run_seeds(args, seeds, preset, train_args, budget, plan, out, config, records, baseline)
+
+
+def _run_seeds(args, seeds, preset, train_args, budget, plan, out: Path, config: dict, records: list,
+               baseline) -> int:
     try:
         for seed in seeds:
             run_dir = out / run_name(args.settings, args.preset, seed)

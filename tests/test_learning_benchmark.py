@@ -447,3 +447,36 @@ def test_end_to_end_minutes_budget_stops_the_run_and_counts_it_finished(tmp_path
     assert "run time budget (0.1 min) spent" in capsys.readouterr().out
     assert cli.main(argv) == 0
     assert "budget spent, not training" in capsys.readouterr().out
+
+
+def test_sigterm_while_agents_are_ridden_stops_the_benchmark_like_ctrl_c(tmp_path, monkeypatch, capsys):
+    """Outside training (where the trainer handles SIGTERM itself) a SIGTERM raises KeyboardInterrupt
+    in the benchmark's loop: it stops with exit code 130 and the resume hint instead of dying, and the
+    process's own SIGTERM handler is back afterwards."""
+    import os
+    import signal
+
+    ridden = []
+
+    def fake_evaluate(run_dir, seed, plan, keep_validated, workers):
+        ridden.append(seed)
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(3.0)   # the signal arrives during this wait
+        raise AssertionError("SIGTERM did not stop the evaluation")
+
+    monkeypatch.setattr(cli, "train_seed", lambda *a, **k: "finished")
+    monkeypatch.setattr(cli, "evaluate_seed", fake_evaluate)
+    caught = []
+
+    def ours(*args):   # without the benchmark's own handling the signal would end up here
+        caught.append(args)
+
+    before = signal.signal(signal.SIGTERM, ours)
+    try:
+        rc = cli.main(["--seeds", "0,1", "--steps", "20000", "--out", str(tmp_path / "lb"), "--baseline", "none"])
+        after = signal.getsignal(signal.SIGTERM)
+    finally:
+        signal.signal(signal.SIGTERM, before)
+    assert rc == cli.EXIT_INTERRUPTED and ridden == [0] and caught == []
+    assert "run the same command again to resume" in capsys.readouterr().out
+    assert after is ours
