@@ -33,9 +33,10 @@ thread, on a 2-core AMD EPYC VM):
 
 With both, an update runs in 0.3 to 0.4 of the eager time (``sac_update_speedup`` 2.4 to 3.0);
 docs/training.md gives the current figures. The first call compiles (tens of seconds on 2 cores, paid
-once per process; the run's ``profile_seconds["compile"]`` shows it). In whole training runs, where
-the learner shares the cores with the env workers, it saved 2 and 19 % of two paired 30 000-step
-default-recipe runs (compile included; docs/training.md), more in longer runs.
+once per process; the run's ``profile_seconds["compile"]`` shows it). A whole training run of the
+default recipe on two cores is not faster with it: in three paired 60 000-step runs the compiled
+updates took about 26 % less time, but the learner then waited for the env workers, and the compiled
+runs took 5-14 % longer in all (docs/training.md).
 
 It draws the actor's reparameterised noise with PyTorch's own generator (``fallback_random``), so a
 compiled update computes the eager update's losses and parameter changes to float tolerance from the
