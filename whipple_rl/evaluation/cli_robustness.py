@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import signal
 import sys
-import threading
 
 from whipple_rl.evaluation._cli import add_policy_argument, eprint, fail, to_jsonable, unique_labels, write_json
 
@@ -82,21 +81,19 @@ def robustness(policies, out, quick=False, families=None, path_file=None, speeds
     return record
 
 
-def _stop(signum, frame):
-    raise KeyboardInterrupt
-
-
 def run(args) -> int:
     from whipple_rl.evaluation.robustness import JOURNAL_NAME, format_table, read_journal
     from whipple_rl.evaluation.policies import split_policy_list
 
-    main_thread = threading.current_thread() is threading.main_thread()   # (signal's rule)
-    previous = signal.signal(signal.SIGTERM, _stop) if main_thread else None   # SIGTERM stops like Ctrl-C
+    from whipple_rl.trainers.collection import sigint
+
     try:
-        policies = split_policy_list(args.policy)
-        record = robustness(policies, args.out, quick=args.quick, families=args.families, path_file=args.path,
-                            speeds=args.speeds, seed=args.seed, workers=args.workers, settings=args.settings,
-                            figures=not args.no_figures, progress=not args.no_progress, resume=args.resume)
+        with sigint(signal.default_int_handler, also=(signal.SIGTERM,)):   # SIGTERM stops like Ctrl-C
+            policies = split_policy_list(args.policy)
+            record = robustness(policies, args.out, quick=args.quick, families=args.families,
+                                path_file=args.path, speeds=args.speeds, seed=args.seed, workers=args.workers,
+                                settings=args.settings, figures=not args.no_figures,
+                                progress=not args.no_progress, resume=args.resume)
     except (ValueError, FileNotFoundError, NotImplementedError, ImportError) as exc:
         return fail(str(exc))
     except KeyboardInterrupt:
@@ -104,9 +101,6 @@ def run(args) -> int:
         eprint(f"stopped: {len(read_journal(journal))} rides are kept in {journal}; the same command with "
                "--resume rides the rest")
         return 130   # whipple_rl.cli.EXIT_STOPPED
-    finally:
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)
     if args.json:
         json.dump(to_jsonable({"results": record["results"], "wall_time_s": record["wall_time_s"],
                                "quick": record["quick"]}), sys.stdout, indent=1)

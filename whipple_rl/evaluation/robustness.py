@@ -24,7 +24,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import signal
 import sys
 import time
 import warnings
@@ -367,16 +366,6 @@ def run_job(job: RobustJob) -> dict:
     return row
 
 
-def _init_worker() -> None:
-    for signum in (signal.SIGINT, signal.SIGTERM):   # a stop to the process group stops the suite in the
-        signal.signal(signum, signal.SIG_IGN)          # main process, not a ride
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    os.environ.setdefault("MPLBACKEND", "Agg")
-    import torch
-
-    torch.set_num_threads(1)
-
-
 def _expected_steps(job: RobustJob) -> int:
     if job.duration is not None:
         return int(math.ceil(job.duration / 0.05))
@@ -484,9 +473,11 @@ def run_suite(policies: Sequence[Any], labels: Sequence[str] | None = None, quic
             import multiprocessing as mp
             from concurrent.futures import ProcessPoolExecutor, as_completed
 
+            from whipple_rl.evaluation.sweeps import init_ride_worker
+
             order = sorted(todo, key=lambda k: -_expected_steps(jobs[k]))
             with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                     initializer=_init_worker) as pool:
+                                     initializer=init_ride_worker) as pool:
                 futures = {pool.submit(run_job, jobs[k]): k for k in order}
                 try:
                     for fut in as_completed(futures):

@@ -125,7 +125,11 @@ def _run_indexed(args):
     return run_job(job, speed_index, on_steps=_send_steps if _PROGRESS_QUEUE is not None else None)
 
 
-def _init_worker(queue=None) -> None:
+def init_ride_worker(queue=None) -> None:
+    """Initializer of a ride pool's worker process (the sweeps' and the robustness suite's): SIGINT and
+    SIGTERM ignored (a stop to the process group stops the pool in the main process, not a ride), one
+    torch and OpenMP thread, matplotlib's Agg backend; ``queue`` (optional) takes the control steps the
+    worker's rides make, for the main process's progress bar."""
     global _PROGRESS_QUEUE
     _PROGRESS_QUEUE = queue
     for signum in (signal.SIGINT, signal.SIGTERM):   # a stop to the process group stops the sweep in the
@@ -241,7 +245,7 @@ def sweep(policies: Sequence[Any], speeds: Iterable[float] = DEFAULT_SPEEDS, pat
             ctx = mp.get_context("spawn")
             queue = ctx.Queue() if bar is not None else None
             order = sorted(range(len(jobs)), key=lambda k: -expected[k])
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
+            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init_ride_worker,
                                      initargs=(queue,)) as pool:
                 futures = {pool.submit(_run_indexed, jobs[k]): k for k in order}
                 pending = set(futures)
